@@ -1,0 +1,109 @@
+"""What a planner returns: stages of time-stamped joint set-points with gripper commands."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .limits import JointLimits
+from .waypoint import Waypoint
+
+Interpolation = Literal["task", "joint", "optimised"]
+
+
+@dataclass(frozen=True)
+class SetPoint:
+    """One joint target: servo angles q (4,) to reach t seconds after the stage starts."""
+
+    t: float
+    q: tuple[float, float, float, float]
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=np.float64)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Stage:
+    """One trajectory: set-point times t (n,) from the stage's start, servo angles q (n, 4),
+    and the gripper opening (m) to command after the last set-point."""
+
+    t: np.ndarray
+    q: np.ndarray
+    gripper: float
+    interpolation: Interpolation = "task"
+    name: str = ""
+
+    def __post_init__(self):
+        t = _readonly(self.t)
+        q = _readonly(self.q)
+        if t.ndim != 1 or t.size == 0:
+            raise InvalidInputError(f"stage {self.name!r}: t must be a non-empty 1-D array")
+        if q.shape != (t.size, 4):
+            raise InvalidInputError(
+                f"stage {self.name!r}: q must have shape ({t.size}, 4), got {q.shape}"
+            )
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+            raise InvalidInputError(f"stage {self.name!r}: t and q must be finite")
+        if t[0] < 0 or np.any(np.diff(t) <= 0):
+            raise InvalidInputError(
+                f"stage {self.name!r}: t must start at >= 0 s and increase strictly"
+            )
+        if not np.isfinite(self.gripper):
+            raise InvalidInputError(f"stage {self.name!r}: gripper must be finite")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "gripper", float(self.gripper))
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def setpoints(self) -> tuple[SetPoint, ...]:
+        return tuple(
+            SetPoint(float(t), tuple(map(float, q))) for t, q in zip(self.t, self.q, strict=False)
+        )
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The verdict on a plan. `details` holds the checker's report (filled by `verify`)."""
+
+    passed: bool
+    summary: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def unverified(cls) -> Verification:
+        return cls(passed=False, summary="not verified")
+
+    def __hash__(self):
+        return hash((self.passed, self.summary))
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A planner's output: the waypoints it was given, its stages, the limits it kept, the
+    settings that made it, and its verification."""
+
+    planner: str
+    limits: JointLimits
+    waypoints: tuple[Waypoint, ...]
+    stages: tuple[Stage, ...]
+    verification: Verification = field(default_factory=Verification.unverified)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "waypoints", tuple(self.waypoints))
+        object.__setattr__(self, "stages", tuple(self.stages))
+
+    @property
+    def duration(self) -> float:
+        """Motion time: the sum of the stages' durations (s), gripper actions excluded."""
+        return float(sum(stage.duration for stage in self.stages))

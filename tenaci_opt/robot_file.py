@@ -1,0 +1,74 @@
+"""Robot files: one physical arm's limits, servo ids and calibration, in TOML.
+
+```toml
+name = "lab-robot-3"
+[limits]
+preset = "measured"          # or "urdf": the position limits to start from
+lower = [-3.19, -2.09, -2.07, -2.0]   # optional overrides (rad)
+upper = [3.19, 1.92, 1.54, 2.15]
+velocity = 4.8               # rad/s: one number for every joint, or a list of 4
+acceleration = 30.0          # rad/s^2
+jerk = 600.0                 # rad/s^3
+[servos]
+ids = [11, 12, 13, 14]
+offsets = [0.0, 0.0, 0.0, 0.0]        # rad, calibration of this robot
+[gripper]
+id = 15
+```
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .arm import Arm
+from .errors import InvalidInputError, RobotFileError
+from .gripper import Gripper
+from .limits import (
+    DEFAULT_ACCELERATION,
+    DEFAULT_JERK,
+    DEFAULT_VELOCITY,
+    POSITION_PRESETS,
+    JointLimits,
+)
+from .servos import ServoMap
+from .toml_fields import TomlTable
+
+
+def load_robot(path: str | Path) -> Arm:
+    """Read and validate a robot file; every error names the file and the field."""
+    root = TomlTable.load(path, RobotFileError)
+    root.only("name", "limits", "servos", "gripper")
+    name = root.string("name", default="openmanipulator-x")
+
+    limits_table = root.table("limits") or TomlTable({}, root.path, "limits", RobotFileError)
+    limits_table.only("preset", "lower", "upper", "velocity", "acceleration", "jerk")
+    preset = limits_table.string("preset", default="measured", choices=tuple(POSITION_PRESETS))
+    lower, upper = POSITION_PRESETS[preset]
+    try:
+        limits = JointLimits(
+            lower=limits_table.vector("lower", 4, default=list(lower)),
+            upper=limits_table.vector("upper", 4, default=list(upper)),
+            velocity=limits_table.number_or_vector("velocity", 4, DEFAULT_VELOCITY),
+            acceleration=limits_table.number_or_vector("acceleration", 4, DEFAULT_ACCELERATION),
+            jerk=limits_table.number_or_vector("jerk", 4, DEFAULT_JERK),
+        )
+    except InvalidInputError as exc:
+        raise RobotFileError(root.path, "limits", str(exc)) from None
+
+    servos_table = root.table("servos") or TomlTable({}, root.path, "servos", RobotFileError)
+    servos_table.only("ids", "offsets")
+    try:
+        servos = ServoMap(
+            joint_ids=servos_table.integers("ids", 4, default=[11, 12, 13, 14]),
+            offsets=servos_table.vector("offsets", 4, default=[0.0] * 4),
+        )
+    except InvalidInputError as exc:
+        raise RobotFileError(root.path, "servos", str(exc)) from None
+
+    gripper_table = root.table("gripper") or TomlTable({}, root.path, "gripper", RobotFileError)
+    gripper_table.only("id")
+    gripper_id = gripper_table.integer("id", default=15)
+    if gripper_id in servos.joint_ids or not 0 <= gripper_id <= 252:
+        gripper_table.fail("id", f"{gripper_id} must be in 0..252 and differ from the joint ids")
+    return Arm(limits=limits, servos=servos, gripper=Gripper(servo_id=gripper_id), name=name)
