@@ -13,6 +13,13 @@ class OutputError(TenaciError):
     """An output file or folder cannot be written."""
 
 
+def _default_mode() -> int:
+    """The permissions a plain open() would give a new file (mkstemp makes 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     """Write to a temporary file beside `path`, fsync it, then rename it over `path`."""
     path = Path(path)
@@ -27,6 +34,7 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
             stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
+        os.chmod(temporary, path.stat().st_mode & 0o777 if path.exists() else _default_mode())
         os.replace(temporary, path)
     except OSError as exc:
         Path(temporary).unlink(missing_ok=True)

@@ -120,3 +120,14 @@ def test_entities_are_frozen(plan):
         Waypoint(0, 0, 0, 0, gripper=0, time=-1)
     with pytest.raises(ValueError, match="x must be finite"):
         Waypoint(float("nan"), 0, 0, 0, gripper=0)
+
+
+def test_written_file_is_readable_by_others_like_a_plain_file(tmp_path, plan):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = save_plan(plan, tmp_path / "plan.json")
+    finally:
+        os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o644
