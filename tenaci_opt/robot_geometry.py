@@ -1,0 +1,111 @@
+"""Collision geometry of the moving arm: boxes on the links and fingers, placed on
+URDF-style link frames derived from the DH frames.
+
+Link frames (ROBOTIS URDF convention: x along the link, y the joint axis pointing left, z up
+at q = 0): link2 at joint 1 (17 mm above the board), link3 at joint 2, link4 at joint 3, link5
+at joint 4, and the fingers at (0.0817, +-(0.021 + opening), 0) in link5. The boxes follow the
+outline of the ROBOTIS meshes (dimensions in mm in each link frame, read off ROBOT.md's table
+and the mesh sections); `tests/test_robot_geometry.py` checks that they cover the official
+meshes where those are available.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arm import Arm
+from .dh import BETA
+from .shapes import Primitive, rot_x, rot_z, translation
+
+MM = 0.001
+FINGER_X = 0.0817
+FINGER_Y = 0.021
+
+
+def _box(lo_mm, hi_mm) -> Primitive:
+    return Primitive.box(np.array(lo_mm) * MM, np.array(hi_mm) * MM)
+
+
+# Boxes per link, in that link's frame.
+LINK_BOXES: dict[str, tuple[Primitive, ...]] = {
+    # shoulder bracket and joint-2 servo (mesh drawn 19 mm above the link2 frame)
+    "link2": (_box((-23.5, -19.0, 19.0), (23.5, 23.4, 82.8)),),
+    # upper arm: joint-2 servo, the thin bar, the joint-3 servo block
+    "link3": (
+        _box((-20.0, -26.0, -20.0), (20.0, 26.0, 22.5)),
+        _box((-12.5, -26.0, 22.5), (12.5, 26.0, 94.5)),
+        _box((-11.2, -19.0, 94.5), (47.3, 23.4, 151.5)),
+    ),
+    # forearm: joint-3 horn, the thin bar, the joint-4 servo
+    "link4": (
+        _box((-20.0, -26.3, -20.0), (21.8, 26.3, 20.0)),
+        _box((21.8, -26.3, -14.0), (69.5, 26.3, 14.0)),
+        _box((69.5, -19.0, -23.5), (147.3, 23.4, 23.5)),
+    ),
+    # wrist: joint-4 horn, the gripper servo, the finger rail plate
+    "link5": (
+        _box((-20.0, -26.0, -20.0), (13.2, 26.0, 20.0)),
+        _box((13.2, -26.0, -21.0), (59.0, 26.0, 39.8)),
+        _box((59.0, -64.3, -23.0), (68.4, 64.3, 37.8)),
+    ),
+}
+
+# The left finger in its own frame (the right one is its mirror image in y): the slider on
+# the rail, then the finger towards the tip.
+LEFT_FINGER_BOXES: tuple[Primitive, ...] = (
+    _box((-23.1, -12.1, -29.0), (10.0, 27.6, 29.0)),
+    _box((10.0, -3.1, -17.5), (65.0, 20.4, 17.5)),
+)
+
+
+def _mirror_y(box: Primitive) -> Primitive:
+    centre, half = box.pose[:3, 3] * [1, -1, 1], box.half_extents
+    return Primitive.box(centre - half, centre + half)
+
+
+RIGHT_FINGER_BOXES: tuple[Primitive, ...] = tuple(_mirror_y(b) for b in LEFT_FINGER_BOXES)
+
+BODY_NAMES = ("link2", "link3", "link4", "link5", "finger_left", "finger_right")
+# The bodies that move with the gripper (and so may touch what it grasps).
+GRIPPER_BODIES = ("finger_left", "finger_right")
+
+# URDF link frames from the DH frames: link3 is the DH joint-2 frame turned back by beta (the
+# DH x follows the offset upper arm), and every arm link swaps DH (x, y, z) to URDF (x, z, -y).
+_DH_TO_URDF = rot_x(-np.pi / 2)
+_LINK_FROM_DH = {
+    "link2": (0, translation(0.0, 0.0, 0.017)),
+    "link3": (1, rot_z(-BETA) @ _DH_TO_URDF),
+    "link4": (2, _DH_TO_URDF),
+    "link5": (3, _DH_TO_URDF),
+}
+
+
+@dataclass(frozen=True)
+class BodyFrames:
+    """World frames of every body for a batch of configurations: name -> (..., 4, 4)."""
+
+    frames: dict[str, np.ndarray]
+
+
+def body_frames(arm: Arm, q: np.ndarray, opening) -> BodyFrames:
+    """Link and finger frames for configurations q (..., 4) and gripper openings (...,) m."""
+    dh_frames = arm.link_frames(q)
+    frames = {name: dh_frames[..., index, :, :] @ fixed
+              for name, (index, fixed) in _LINK_FROM_DH.items()}
+    opening = np.broadcast_to(np.asarray(opening, dtype=float), q.shape[:-1])
+    for name, sign in (("finger_left", 1.0), ("finger_right", -1.0)):
+        offset = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4)).copy()
+        offset[..., 0, 3] = FINGER_X
+        offset[..., 1, 3] = sign * (FINGER_Y + opening)
+        frames[name] = frames["link5"] @ offset
+    return BodyFrames(frames)
+
+
+def body_primitives() -> dict[str, tuple[Primitive, ...]]:
+    return {**LINK_BOXES, "finger_left": LEFT_FINGER_BOXES, "finger_right": RIGHT_FINGER_BOXES}
+
+
+def tcp_from_link5() -> np.ndarray:
+    return translation(0.126, 0.0, 0.0)

@@ -1,0 +1,50 @@
+"""The built-in collision boxes against the official ROBOTIS meshes (where available)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tenaci_opt.robot_geometry import body_frames, body_primitives
+from tenaci_opt.mesh_loader import load_robotis_meshes
+
+MESHES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "meshes"
+needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason="official meshes not present")
+
+
+def inside_any(points: np.ndarray, boxes) -> np.ndarray:
+    inside = np.zeros(len(points), dtype=bool)
+    for box in boxes:
+        local = (points - box.pose[:3, 3]) @ box.pose[:3, :3]
+        inside |= np.all(np.abs(local) <= box.half_extents + 1e-4, axis=1)
+    return inside
+
+
+@needs_meshes
+@pytest.mark.parametrize("body", ["link2", "link3", "link4", "link5", "finger_left",
+                                  "finger_right"])
+def test_boxes_cover_the_official_mesh_without_being_grossly_larger(body):
+    mesh = load_robotis_meshes(MESHES)[body]
+    boxes = body_primitives()[body]
+    covered = inside_any(mesh.vertices, boxes).mean()
+    assert covered >= 0.99, f"{body}: only {covered:.1%} of the mesh vertices are inside"
+    box_volume = sum(np.prod(b.size) for b in boxes)
+    assert box_volume <= 1.6 * mesh.convex_hull.volume, body
+
+
+def test_fingers_open_symmetrically(arm):
+    frames = body_frames(arm, np.zeros((2, 4)), np.array([0.0, 0.01])).frames
+    gap = frames["finger_left"][:, :3, 3] - frames["finger_right"][:, :3, 3]
+    np.testing.assert_allclose(np.linalg.norm(gap, axis=1), [0.042, 0.062])
+
+
+def test_link5_frame_puts_the_tcp_where_fk_does(arm):
+    q = np.array([0.5, -0.3, 0.6, 0.4])
+    link5 = body_frames(arm, q, 0.0).frames["link5"]
+    np.testing.assert_allclose(link5[:3, :3] @ [0.126, 0, 0] + link5[:3, 3], arm.fk(q)[:3, 3],
+                               atol=1e-12)
+    # URDF convention: y is the joint axis pointing to the arm's left, z is "up" in the arm plane
+    home = body_frames(arm, np.zeros(4), 0.0).frames
+    for name in ("link3", "link4", "link5"):
+        np.testing.assert_allclose(home[name][:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]],
+                                   atol=1e-12)
