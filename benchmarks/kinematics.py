@@ -94,12 +94,14 @@ def main() -> None:
         ours = arm.ik(poses[:1000])
         theirs = naive_ik(arm, poses[:1000])
         np.testing.assert_array_equal(ours.within_limits, theirs[2])
-        for name, fast, slow in (
-            ("FK", lambda: arm.fk(q), lambda: naive_fk(arm, q)),
-            ("IK", lambda: arm.ik(poses), lambda: naive_ik(arm, poses)),
+        for name, fast, slow, data in (
+            ("FK", arm.fk, lambda x: naive_fk(arm, x), q),
+            ("IK", arm.ik, lambda x: naive_ik(arm, x), poses),
         ):
-            t_fast, t_slow = best_time(fast, args.repeat), best_time(slow, args.repeat)
-            print(f"{name:<6}{n:>10}{n / t_fast:>16,.0f}{n / t_slow:>14,.0f}{t_slow / t_fast:>9.2f}x")
+            t_fast = best_time(lambda f=fast, d=data: f(d), args.repeat)
+            t_slow = best_time(lambda f=slow, d=data: f(d), args.repeat)
+            ratio = t_slow / t_fast
+            print(f"{name:<6}{n:>10}{n / t_fast:>16,.0f}{n / t_slow:>14,.0f}{ratio:>9.2f}x")
     print("goal: >= 1,000,000 IK poses/s (all four branches and both masks) on one core")
 
 

@@ -22,6 +22,13 @@ from .shapes import Primitive, transform, world_aabb
 FLOOR = SceneObject("floor", "base", transform((0.0, 0.0, 0.0)),
                     (Primitive.box((-1.0, -1.0, -0.05), (1.0, 1.0, 0.0)),))
 DEFAULT_NEAR = 0.03
+# Upper bounds (m) of how far any point of the arm, the fingers or a carried object (up to
+# 0.1 m long) can be from each joint's axis: the TCP is 0.274 m from joint 1 at full reach.
+LEVER = np.array([0.45, 0.40, 0.30, 0.22])
+CONTACT_RESOLUTION = 0.0005  # m of motion below which a segment is not split further
+MAX_SPLIT_ROUNDS = 30
+# link2 stands on the base servo: touching it is the arm's own joint, not a collision.
+ALWAYS_ALLOWED = frozenset({("link2", "base")})
 
 
 def _fcl_transform(T: np.ndarray) -> fcl.Transform:
@@ -111,10 +118,9 @@ class CollisionWorld:
         self.arm = arm
         self.near = near
         self.statics = static_solids([FLOOR, *objects])
+        self._static_lo = np.array([st.lo for st in self.statics])
+        self._static_hi = np.array([st.hi for st in self.statics])
         self._distance_request = fcl.DistanceRequest(enable_signed_distance=True)
-        self._ccd_request = fcl.ContinuousCollisionRequest()
-        self._ccd_request.ccd_motion_type = fcl.CCDMotionType.CCDM_LINEAR
-        self._ccd_request.ccd_solver_type = fcl.CCDSolverType.CCDC_CONSERVATIVE_ADVANCEMENT
 
     def solid_poses(self, q: np.ndarray, opening, attachment: Attachment | None):
         """(moving solids, world poses (n, 4, 4) per solid) for configurations q (n, 4)."""
@@ -126,51 +132,90 @@ class CollisionWorld:
                   allowed: frozenset = frozenset()) -> Clearance:
         """Smallest distance per sample; `allowed` holds (body, object) pairs not checked."""
         q = np.atleast_2d(q)
+        allowed = allowed | ALWAYS_ALLOWED
         n = q.shape[0]
         best = np.full(n, self.near)
         pair_body = [""] * n
         pair_obj = [""] * n
         solids, poses = self.solid_poses(q, opening, attachment)
-        for solid, pose in zip(solids, poses, strict=True):
+        checks = []  # (lower bound, sample, solid index, static index) worth an FCL call
+        for s_index, (solid, pose) in enumerate(zip(solids, poses, strict=True)):
             lo, hi = world_aabb(pose, solid.half)
-            for static in self.statics:
-                if (solid.body, static.owner) in allowed:
-                    continue
-                candidates = np.flatnonzero(
-                    np.all((lo - self.near < static.hi) & (hi + self.near > static.lo), axis=1))
-                for k in candidates:
-                    solid.fcl_object.setTransform(_fcl_transform(pose[k]))
-                    d = fcl.distance(solid.fcl_object, static.fcl_object,
-                                     self._distance_request, fcl.DistanceResult())
-                    if d < best[k]:
-                        best[k], pair_body[k], pair_obj[k] = d, solid.body, static.owner
+            active = np.array([(solid.body, st.owner) not in allowed for st in self.statics])
+            # gap between the boxes' AABBs: a lower bound of their distance
+            gap = np.maximum(self._static_lo[None] - hi[:, None], lo[:, None] - self._static_hi[None])
+            bound = np.linalg.norm(np.maximum(gap, 0.0), axis=2)
+            near = (bound < self.near) & active[None]
+            samples, statics = np.nonzero(near)
+            checks.extend(zip(bound[samples, statics], samples, [s_index] * samples.size, statics,
+                              strict=True))
+        checks.sort(key=lambda item: item[0])
+        for bound, k, s_index, st_index in checks:
+            if bound >= best[k]:
+                continue  # cannot beat what this sample already has
+            solid, static = solids[s_index], self.statics[st_index]
+            solid.fcl_object.setTransform(_fcl_transform(poses[s_index][k]))
+            d = fcl.distance(solid.fcl_object, static.fcl_object, self._distance_request,
+                             fcl.DistanceResult())
+            if d < best[k]:
+                best[k], pair_body[k], pair_obj[k] = d, solid.body, static.owner
         return Clearance(best, tuple(pair_body), tuple(pair_obj))
 
     def swept_contacts(self, q, opening, attachment: Attachment | None = None,
-                       allowed: frozenset = frozenset()) -> list[SweptContact]:
-        """Contacts during the motion between consecutive samples (FCL continuous collision,
-        each solid's pose interpolated linearly between the samples)."""
-        q = np.atleast_2d(q)
+                       allowed: frozenset = frozenset(),
+                       sample_clearance: Clearance | None = None) -> list[SweptContact]:
+        """Contacts strictly between consecutive samples, the joints moving linearly between
+        them (as the servos do over one short step); contacts at the samples themselves are
+        the discrete check's.
+
+        Conservative advancement on FCL distances: no point of the arm moves more than
+        D = sum_j |dq_j| * LEVER[j] over a segment, so a segment whose end clearances add up
+        to more than D is free. The others are split in joint space and measured again (all
+        open segments in one batched call per round), down to `CONTACT_RESOLUTION` of motion.
+        (FCL's own continuous collision interpolates each body's pose rather than the joints,
+        and gave different answers from run to run on these boxes.)
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.shape[0] < 2:
             return []
-        solids, poses = self.solid_poses(q, opening, attachment)
-        contacts = []
-        for solid, pose in zip(solids, poses, strict=True):
-            lo, hi = world_aabb(pose, solid.half)
-            swept_lo = np.minimum(lo[:-1], lo[1:])
-            swept_hi = np.maximum(hi[:-1], hi[1:])
-            for static in self.statics:
-                if (solid.body, static.owner) in allowed:
-                    continue
-                candidates = np.flatnonzero(
-                    np.all((swept_lo < static.hi) & (swept_hi > static.lo), axis=1))
-                for k in candidates:
-                    solid.fcl_object.setTransform(_fcl_transform(pose[k]))
-                    result = fcl.ContinuousCollisionResult()
-                    fcl.continuousCollide(solid.fcl_object, _fcl_transform(pose[k + 1]),
-                                          static.fcl_object, static.fcl_object.getTransform(),
-                                          self._ccd_request, result)
-                    if result.is_collide:
-                        contacts.append(SweptContact(int(k), float(result.time_of_contact),
-                                                     solid.body, static.owner))
-        return contacts
+        if sample_clearance is None:
+            sample_clearance = self.clearance(q, opening, attachment, allowed)
+        d = sample_clearance.distance
+        segment = np.arange(len(q) - 1)  # which sample interval each open piece belongs to
+        t0, t1 = np.zeros(segment.size), np.ones(segment.size)
+        qa, qb, da, db = q[:-1], q[1:], d[:-1], d[1:]
+        first_contact: dict[int, SweptContact] = {}
+        for _ in range(MAX_SPLIT_ROUNDS):
+            travel = np.abs(qb - qa) @ LEVER
+            still_open = (da > 0) & (db > 0) & (da + db <= travel) & (travel > CONTACT_RESOLUTION)
+            if not still_open.any():
+                break
+            segment, t0, t1, qa, qb, da, db, travel = (
+                a[still_open] for a in (segment, t0, t1, qa, qb, da, db, travel))
+            pieces = np.clip(np.ceil(travel / np.maximum(da + db, 2 * CONTACT_RESOLUTION)),
+                             2, 16).astype(int)
+            owner = np.repeat(np.arange(pieces.size), pieces)
+            index = np.arange(owner.size) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+            u0, u1 = index / pieces[owner], (index + 1) / pieces[owner]
+            step = (qb - qa)[owner]
+            sub_qa = qa[owner] + u0[:, None] * step
+            sub_qb = qa[owner] + u1[:, None] * step
+            interior = index < pieces[owner] - 1  # ends inside the piece: to be measured
+            measured = self.clearance(sub_qb[interior], opening, attachment, allowed)
+            sub_db = db[owner].copy()
+            sub_db[interior] = measured.distance
+            sub_da = np.empty(owner.size)
+            sub_da[index == 0] = da[owner[index == 0]]
+            later = np.flatnonzero(index > 0)
+            sub_da[later] = sub_db[later - 1]
+            span = (t1 - t0)[owner]
+            sub_t0, sub_t1 = t0[owner] + u0 * span, t0[owner] + u1 * span
+            for m, j in enumerate(np.flatnonzero(interior)):
+                if measured.distance[m] <= 0:
+                    k = int(segment[owner[j]])
+                    if k not in first_contact or sub_t1[j] < first_contact[k].fraction:
+                        first_contact[k] = SweptContact(k, float(sub_t1[j]), measured.body[m],
+                                                        measured.obj[m])
+            segment, t0, t1 = segment[owner], sub_t0, sub_t1
+            qa, qb, da, db = sub_qa, sub_qb, sub_da, sub_db
+        return [first_contact[k] for k in sorted(first_contact)]

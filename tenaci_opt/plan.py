@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -38,6 +38,7 @@ class Stage:
     gripper: float
     interpolation: Interpolation = "task"
     name: str = ""
+    waypoint: int = -1  # index of the waypoint the stage ends at, in Plan.waypoints
 
     def __post_init__(self):
         t = _readonly(self.t)
@@ -63,6 +64,10 @@ class Stage:
     @property
     def duration(self) -> float:
         return float(self.t[-1])
+
+    def retimed(self, scale: float) -> Stage:
+        """The same set-points with every time multiplied by `scale`."""
+        return replace(self, t=self.t * scale)
 
     @property
     def setpoints(self) -> tuple[SetPoint, ...]:

@@ -28,6 +28,7 @@ def plan_to_dict(plan: Plan) -> dict:
             {
                 "name": s.name,
                 "interpolation": s.interpolation,
+                "waypoint": s.waypoint,
                 "t": s.t.tolist(),
                 "q": s.q.tolist(),
                 "gripper": s.gripper,

@@ -307,7 +307,7 @@ def load_scene(path: str | Path) -> Scene:
         tip_offset = pen.number("tip_offset", 0.078, low=0.03, high=0.2)
         objects.append(make_pen(x, y, tip_offset, pen.number("grip_z", 0.015, low=0.005,
                                                              high=0.02)))
-    for i, t in enumerate(root.tables("props")):
+    for t in root.tables("props"):
         t.only("name", "shape", "position", "size", "radius", "height", "yaw", "graspable",
                "adaptor")
         name = t.string("name", required=True)

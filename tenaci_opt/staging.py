@@ -43,6 +43,7 @@ def stage_through(
     duration: float,
     ends: SplineEnds,
     period: float = DEFAULT_PERIOD,
+    waypoint_index: int = -1,
 ) -> Stage:
     """One stage through `knots` in `duration` s: task space if every sample has a valid IK
     branch, otherwise joint space through the knots' IK solutions."""
@@ -56,10 +57,12 @@ def stage_through(
     samples = evenly_timed_spline(poses, duration, ends)(t)
     choice = arm.ik_first_valid(samples)
     if bool(np.all(choice.valid)):
-        return Stage(t=t, q=choice.q, gripper=last.gripper, interpolation="task", name=last.name)
+        return Stage(t=t, q=choice.q, gripper=last.gripper, interpolation="task", name=last.name,
+                     waypoint=waypoint_index)
     q_knots = np.stack([arm.ik_one(k.pose, name=k.name) for k in knots])
     q = evenly_timed_spline(q_knots, duration, ends)(t)
-    return Stage(t=t, q=q, gripper=last.gripper, interpolation="joint", name=last.name)
+    return Stage(t=t, q=q, gripper=last.gripper, interpolation="joint", name=last.name,
+                 waypoint=waypoint_index)
 
 
 def waypoints_to_stages(
@@ -72,5 +75,5 @@ def waypoints_to_stages(
     for first, last in trajectory_groups(waypoints):
         knots = waypoints[first : last + 1]
         ends: SplineEnds = "natural" if knots[-1].group_to_previous else "clamped"
-        stages.append(stage_through(arm, knots, knots[-1].time, ends, period))
+        stages.append(stage_through(arm, knots, knots[-1].time, ends, period, last))
     return stages

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tenaci_opt.robot_geometry import body_frames, body_primitives
 from tenaci_opt.mesh_loader import load_robotis_meshes
+from tenaci_opt.robot_geometry import body_frames, body_primitives
 
 MESHES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "meshes"
 needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason="official meshes not present")

@@ -1,0 +1,17 @@
+"""`baseline`: the reference team's planner, with the plan times as it wrote them."""
+
+from __future__ import annotations
+
+from ..plan import Plan
+from ..staging import waypoints_to_stages
+from .base import PlanningProblem, register
+
+
+@register("baseline")
+class BaselinePlanner:
+    name = "baseline"
+
+    def plan(self, problem: PlanningProblem) -> Plan:
+        stages = waypoints_to_stages(problem.arm, problem.waypoints, problem.period)
+        return Plan(planner=self.name, limits=problem.arm.limits, waypoints=problem.waypoints,
+                    stages=tuple(stages), settings={**problem.settings, "period": problem.period})

@@ -1,0 +1,1 @@
+"""Task programs: the LEGO action graph that turns a task into waypoints."""

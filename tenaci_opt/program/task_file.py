@@ -1,0 +1,127 @@
+"""Task files: what to do (move, rotate, stack, draw, breakfast) on which scene.
+
+```toml
+kind = "move"   # move (2a), rotate (2b: red up), stack (2c: red away), draw (3), breakfast (4)
+scene = "../scenes/coursework.toml"   # relative to the task file, or absolute
+[baseline]
+avoidance_bounce = true
+[[cubes]]
+start = [0.175, 0.175]
+red = "back"             # front | back | down | up
+finish = [0.0, 0.225]
+goal = "up"              # optional: the red face wanted at the finish
+[[strokes]]
+points = [[-0.175, 0.100], [-0.175, 0.200]]
+[[strokes]]
+arc = { start = [-0.175, 0.150], center = [-0.175, 0.175], angle = 270 }
+```
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from ..errors import ConfigFileError
+from ..scene import RED_FACES
+from ..toml_fields import TomlTable
+from .strokes import Arc, Line, Stroke
+
+TaskKind = Literal["move", "rotate", "stack", "draw", "breakfast"]
+TASK_KINDS: tuple[TaskKind, ...] = ("move", "rotate", "stack", "draw", "breakfast")
+
+
+class TaskFileError(ConfigFileError):
+    """A task file is invalid."""
+
+
+@dataclass(frozen=True)
+class CubeTask:
+    name: str
+    start: tuple[float, float]
+    red: str
+    finish: tuple[float, float] | None
+    goal: str | None
+    field: str  # e.g. "cubes[1]", for messages
+
+
+@dataclass(frozen=True)
+class Task:
+    path: Path
+    kind: TaskKind
+    scene_path: Path
+    avoidance_bounce: bool
+    cubes: tuple[CubeTask, ...]
+    strokes: tuple[Stroke, ...]
+    text: str
+
+
+def _stroke(table: TomlTable) -> Stroke:
+    table.only("points", "arc")
+    if table.has("points") == table.has("arc"):
+        table.fail(None, "a stroke has either 'points' (a polyline) or 'arc', not both or none")
+    if table.has("points"):
+        raw = table.data["points"]
+        if not isinstance(raw, list) or len(raw) < 2:
+            table.fail("points", f"must be a list of at least 2 [x, y] points, got {raw!r}")
+        points = []
+        for i in range(len(raw)):
+            points.append(TomlTable({"p": raw[i]}, table.path, table.field_name("points"),
+                                    TaskFileError).vector("p", 2, required=True))
+        return Line(tuple(points))
+    arc = table.table("arc")
+    arc.only("start", "center", "angle")
+    start = arc.vector("start", 2, required=True)
+    center = arc.vector("center", 2, required=True)
+    angle = arc.number("angle", required=True, low=-360.0, high=360.0)
+    if angle == 0:
+        arc.fail("angle", "must not be 0 (degrees, positive = counter-clockwise from above)")
+    if math.dist(start, center) < 0.002:
+        arc.fail("center", f"radius {math.dist(start, center):.4f} m is too small (>= 0.002)")
+    return Arc(start, center, angle)
+
+
+def load_task(path: str | Path) -> Task:
+    root = TomlTable.load(path, TaskFileError)
+    root.only("kind", "scene", "baseline", "cubes", "strokes", "text")
+    kind = root.string("kind", required=True, choices=TASK_KINDS)
+    scene_value = root.string("scene", required=True)
+    scene_path = Path(scene_value)
+    if not scene_path.is_absolute():
+        scene_path = (root.path.parent / scene_path).resolve()
+    if not scene_path.is_file():
+        root.fail("scene", f"no scene file at {scene_path}")
+    baseline = root.table("baseline") or TomlTable({}, root.path, "baseline", TaskFileError)
+    baseline.only("avoidance_bounce")
+    cubes = []
+    for i, t in enumerate(root.tables("cubes")):
+        t.only("name", "start", "red", "finish", "goal")
+        needs_finish = kind in ("move", "stack") and (kind == "move" or i == 0)
+        finish = t.vector("finish", 2, required=needs_finish) if (needs_finish or t.has(
+            "finish")) else None
+        goal = t.string("goal", choices=RED_FACES) if t.has("goal") else None
+        cubes.append(CubeTask(
+            name=t.string("name", f"cube {i + 1}"),
+            start=t.vector("start", 2, required=True),
+            red=t.string("red", required=kind in ("rotate", "stack"), default="up",
+                         choices=RED_FACES),
+            finish=finish,
+            goal=goal,
+            field=t.where,
+        ))
+    if kind in ("move", "rotate", "stack") and not cubes:
+        root.fail("cubes", f"a {kind!r} task needs at least one [[cubes]] entry")
+    strokes = tuple(_stroke(t) for t in root.tables("strokes"))
+    if kind == "draw" and not strokes:
+        root.fail("strokes", "a 'draw' task needs at least one [[strokes]] entry")
+    return Task(
+        path=root.path,
+        kind=kind,
+        scene_path=scene_path,
+        avoidance_bounce=baseline.boolean("avoidance_bounce", True),
+        cubes=tuple(cubes),
+        strokes=strokes,
+        text=root.string("text", default="ENJOY!"),
+    )

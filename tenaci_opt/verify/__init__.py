@@ -1,0 +1,40 @@
+"""Verification of any plan, whoever made it: joint limits and FCL clearance."""
+
+from __future__ import annotations
+
+from ..arm import Arm
+from ..plan import Plan, Verification
+from ..scene import Scene
+from .clearance_check import check_clearance
+from .limits_check import ORDERS, check_limits
+
+
+def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
+                continuous: bool = True) -> Verification:
+    """The verdict on `plan` for this arm (its limits) in this scene (the task's start)."""
+    limits = check_limits(plan, arm.limits)
+    clearance = check_clearance(plan, arm, scene, margin=margin, continuous=continuous)
+    worst_name = max(ORDERS, key=lambda n: limits[n]["ratio"])
+    failures = [f"{n} {limits[n]['ratio']:.2f}x its limit" for n in ORDERS
+                if not limits[n]["passed"]]
+    if not limits["position"]["passed"]:
+        failures.append(f"a joint {limits['position']['excess_rad']:.3f} rad past its limit")
+    if not limits["jumps"]["passed"]:
+        failures.append(f"{limits['jumps']['count']} joint jumps "
+                        f"(up to {limits['jumps']['max_rad']:.2f} rad)")
+    if not clearance["passed"]:
+        first = clearance["collisions"][0]
+        failures.append(f"{clearance['n_collisions']} contacts (first: {first['body']} with "
+                        f"{first['object']}, stage {first['stage']}, {first['kind']})")
+    passed = not failures
+    details = {
+        "limits": limits,
+        "worst_limit": {"name": worst_name, "ratio": limits[worst_name]["ratio"]},
+        "clearance": clearance,
+        "min_clearance_m": clearance["min_clearance"]["clearance_m"],
+    }
+    summary = "passed" if passed else "failed: " + "; ".join(failures)
+    return Verification(passed=passed, summary=summary, details=details)
+
+
+__all__ = ["verify_plan", "check_limits", "check_clearance"]

@@ -1,0 +1,82 @@
+"""Joint limits of a plan: positions, velocity, acceleration and jerk on the set-points and
+on a dense resample, and jumps between consecutive set-points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..derivatives import dense_positions, stage_derivatives
+from ..limits import JointLimits
+from ..plan import Plan
+
+ORDERS = ("velocity", "acceleration", "jerk")
+# A jump is a step between consecutive set-points that is both large (> `jump` rad) and much
+# larger than the steps on either side (a branch flip, a discontinuity), or a gap between one
+# stage's last set-point and the next one's first of more than `stage_gap` rad. Fast but
+# smooth motion is the velocity check's business, not this one's.
+DEFAULT_JUMP = 0.2
+JUMP_CONTRAST = 4.0
+DEFAULT_STAGE_GAP = 0.1
+ROUNDING = 1e-9  # a ratio of 1 + 1e-9 is a limit met with equality, to floating point
+
+
+def jump_steps(steps: np.ndarray, jump: float) -> np.ndarray:
+    """Indices of steps (n,) that are jumps: > jump and > JUMP_CONTRAST x both neighbours."""
+    if steps.size == 0:
+        return np.zeros(0, dtype=int)
+    padded = np.concatenate([[0.0], steps, [0.0]])
+    neighbours = np.maximum(padded[:-2], padded[2:])
+    return np.flatnonzero((steps > jump) & (steps > JUMP_CONTRAST * neighbours))
+
+
+def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
+                 stage_gap: float = DEFAULT_STAGE_GAP) -> dict:
+    """A report per check: worst ratio to the limit (<= 1 passes), and where it is."""
+    report: dict = {}
+    bounds = {"velocity": np.array(limits.velocity), "acceleration": np.array(limits.acceleration),
+              "jerk": np.array(limits.jerk)}
+    for name in ORDERS:
+        report[name] = {"ratio": 0.0, "ratio_setpoints": 0.0, "ratio_dense": 0.0, "stage": None,
+                        "time": None, "joint": None}
+    position = {"excess_rad": 0.0, "stage": None, "time": None, "joint": None}
+    jumps = {"max_rad": 0.0, "count": 0, "threshold_rad": jump, "stage_gap_rad": stage_gap,
+             "stage": None, "time": None}
+    lower, upper = limits.lower_array, limits.upper_array
+    previous_q = None
+    for k, stage in enumerate(plan.stages):
+        d = stage_derivatives(stage)
+        for order, name in enumerate(ORDERS):
+            entry = report[name]
+            for measure, peaks, times in (("setpoints", d.setpoint_peaks, d.setpoint_times),
+                                          ("dense", d.dense_peaks, d.dense_times)):
+                ratios = peaks[order] / bounds[name]
+                j = int(np.argmax(ratios))
+                entry[f"ratio_{measure}"] = max(entry[f"ratio_{measure}"], float(ratios[j]))
+                if ratios[j] > entry["ratio"]:
+                    entry.update(ratio=float(ratios[j]), stage=k, time=float(times[order, j]),
+                                 joint=j + 1)
+        t_dense, q_dense = dense_positions(stage)
+        for times, q in ((stage.t, stage.q), (t_dense, q_dense)):
+            excess = np.maximum(q - upper, lower - q)
+            i, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+            if excess[i, j] > position["excess_rad"]:
+                position.update(excess_rad=float(excess[i, j]), stage=k, time=float(times[i]),
+                                joint=int(j) + 1)
+        steps = np.abs(np.diff(stage.q, axis=0)).max(axis=1) if stage.t.size > 1 else np.zeros(0)
+        gaps = [(float(steps[i]), k, float(stage.t[i + 1])) for i in jump_steps(steps, jump)]
+        if previous_q is not None:
+            across = float(np.abs(stage.q[0] - previous_q).max())
+            if across > stage_gap:
+                gaps.append((across, k, 0.0))
+        for size, stage_index, time in gaps:
+            jumps["count"] += 1
+            if size > jumps["max_rad"]:
+                jumps.update(max_rad=size, stage=stage_index, time=time)
+        previous_q = stage.q[-1]
+    report["position"] = position
+    report["jumps"] = jumps
+    for name in ORDERS:
+        report[name]["passed"] = report[name]["ratio"] <= 1.0 + ROUNDING
+    position["passed"] = position["excess_rad"] <= 0.0
+    jumps["passed"] = jumps["count"] == 0
+    return report
