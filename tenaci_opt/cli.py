@@ -34,6 +34,70 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _summary(plan, label: str) -> str:
+    v = plan.verification
+    d = v.details
+    lines = [f"{label}: planner {plan.planner}, {len(plan.stages)} stages, "
+             f"motion time {plan.duration:.2f} s"]
+    if d:
+        worst = d["worst_limit"]
+        clearance = d["clearance"]["min_clearance"]
+        where = (f" ({clearance['body']} to {clearance['object']}, stage {clearance['stage']})"
+                 if clearance["body"] else "")
+        value = clearance["clearance_m"]
+        shown = f"{value * 1000:.1f} mm" if value is not None else "n/a"
+        cap = " or more" if value is not None and not clearance["body"] else ""
+        lines.append(f"worst limit ratio: {worst['ratio']:.2f} ({worst['name']})")
+        lines.append(f"minimum clearance: {shown}{cap}{where}")
+    lines.append(f"verdict: {'PASSED' if v.passed else 'FAILED'} ({v.summary})")
+    return "\n".join(lines)
+
+
+def cmd_plan(args) -> int:
+    from .pipeline import plan_task
+    from .plan_io import save_plan
+
+    arm = _load_arm(args.robot)
+    planned = plan_task(args.task, args.planner, arm, period=args.period, margin=args.margin)
+    path = save_plan(planned.plan, args.out)
+    print(_summary(planned.plan, str(args.task)))
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from dataclasses import replace
+
+    from .pipeline import scene_of_plan
+    from .plan_io import load_plan, save_plan
+    from .verify import verify_plan
+
+    path = Path(args.plan)
+    plan = load_plan(path)
+    arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
+    scene = scene_of_plan(plan, path, args.task)
+    margin = plan.settings.get("margin_m", 0.0) if args.margin is None else args.margin
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
+    print(_summary(plan, str(path)))
+    if args.write:
+        save_plan(plan, path)
+        print(f"updated the verification in {path}")
+    return 0 if plan.verification.passed else 1
+
+
+def cmd_show(args) -> int:
+    from .pipeline import scene_of_plan
+    from .plan_io import load_plan
+    from .plot_plan import show_plan
+
+    path = Path(args.plan)
+    plan = load_plan(path)
+    arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
+    scene = scene_of_plan(plan, path, args.task)
+    print(f"wrote {show_plan(plan, arm, scene, args.out)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tenaci-opt",
@@ -57,7 +121,55 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--no-animation", action="store_true", help="only the still picture")
     demo.set_defaults(handler=cmd_demo)
+
+    from .planners import planner_names
+
+    plan = sub.add_parser("plan", help="plan a task file and verify the plan")
+    plan.add_argument("task", help="task file (TOML), e.g. tasks/2c-demo-day.toml")
+    plan.add_argument("--planner", default="baseline", choices=planner_names())
+    plan.add_argument("--out", default="plan.json", help="plan file to write (default plan.json)")
+    plan.add_argument("--robot", help="robot file (TOML); default: the built-in arm")
+    plan.add_argument("--period", type=_positive, default=0.05,
+                      help="set-point period in s (default 0.05, the reference's)")
+    plan.add_argument("--margin", type=_non_negative, default=0.0,
+                      help="clearance (m) below which verification fails (default 0)")
+    plan.set_defaults(handler=cmd_plan)
+
+    verify = sub.add_parser("verify", help="re-check a plan file (exit 1 if it fails)")
+    verify.add_argument("plan")
+    verify.add_argument("--task", help="task file, if not the one the plan names")
+    verify.add_argument("--robot", help="robot file; default: the plan's limits")
+    verify.add_argument("--margin", type=_non_negative, default=None)
+    verify.add_argument("--write", action="store_true", help="store the new verification")
+    verify.set_defaults(handler=cmd_verify)
+
+    show = sub.add_parser("show", help="draw a plan: scene, arm, tool path, clearance")
+    show.add_argument("plan")
+    show.add_argument("--out", default="plan.png", help=".png for a still, .gif/.mp4 animated")
+    show.add_argument("--task", help="task file, if not the one the plan names")
+    show.add_argument("--robot", help="robot file; default: the plan's limits")
+    show.set_defaults(handler=cmd_show)
     return parser
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number >= 0")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:

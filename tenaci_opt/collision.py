@@ -143,7 +143,8 @@ class CollisionWorld:
             lo, hi = world_aabb(pose, solid.half)
             active = np.array([(solid.body, st.owner) not in allowed for st in self.statics])
             # gap between the boxes' AABBs: a lower bound of their distance
-            gap = np.maximum(self._static_lo[None] - hi[:, None], lo[:, None] - self._static_hi[None])
+            gap = np.maximum(self._static_lo[None] - hi[:, None],
+                             lo[:, None] - self._static_hi[None])
             bound = np.linalg.norm(np.maximum(gap, 0.0), axis=2)
             near = (bound < self.near) & active[None]
             samples, statics = np.nonzero(near)

@@ -169,9 +169,10 @@ def make_pen(x: float, y: float, tip_offset: float, grip_z: float) -> SceneObjec
 
 
 def make_prop(name: str, shape: str, x: float, y: float, size, yaw: float,
-              graspable: bool, adaptor: bool) -> SceneObject:
-    """A box (size sx, sy, sz) or cylinder (radius, height) standing on the board; `adaptor`
-    puts a cube-shaped adaptor on top, gripped like a cube."""
+              graspable: bool, adaptor: bool, z: float = 0.0) -> SceneObject:
+    """A box (size sx, sy, sz) or cylinder (radius, height) standing at height z (on the
+    board, or on another prop); `adaptor` puts a cube-shaped adaptor on top, gripped like a
+    cube."""
     if shape == "box":
         sx, sy, sz = size
         body = Primitive.box((-sx / 2, -sy / 2, 0.0), (sx / 2, sy / 2, sz))
@@ -185,7 +186,7 @@ def make_prop(name: str, shape: str, x: float, y: float, size, yaw: float,
         half = CUBE_SIZE / 2
         primitives.append(Primitive.box((-half, -half, top), (half, half, top + CUBE_SIZE)))
         grip_height = top + CUBE_SIZE / 2 + 0.0195  # as a cube: TCP 19.5 mm above its centre
-    return SceneObject(name, "prop", transform((x, y, 0.0), yaw), tuple(primitives),
+    return SceneObject(name, "prop", transform((x, y, z), yaw), tuple(primitives),
                        graspable=graspable or adaptor, grip_height=grip_height)
 
 
@@ -308,7 +309,7 @@ def load_scene(path: str | Path) -> Scene:
         objects.append(make_pen(x, y, tip_offset, pen.number("grip_z", 0.015, low=0.005,
                                                              high=0.02)))
     for t in root.tables("props"):
-        t.only("name", "shape", "position", "size", "radius", "height", "yaw", "graspable",
+        t.only("name", "shape", "position", "z", "size", "radius", "height", "yaw", "graspable",
                "adaptor")
         name = t.string("name", required=True)
         shape = t.string("shape", required=True, choices=("box", "cylinder"))
@@ -321,7 +322,8 @@ def load_scene(path: str | Path) -> Scene:
             size = (t.number("radius", required=True, low=0.001, high=0.2),
                     t.number("height", required=True, low=0.001, high=0.4))
         objects.append(make_prop(name, shape, x, y, size, math.radians(t.number("yaw", 0.0)),
-                                 t.boolean("graspable", False), t.boolean("adaptor", False)))
+                                 t.boolean("graspable", False), t.boolean("adaptor", False),
+                                 t.number("z", 0.0, low=0.0, high=0.3)))
     scene = Scene(
         path=root.path,
         board_x=_range(board, "x", [-0.25, 0.25]),

@@ -37,6 +37,15 @@ class ProgramContext:
         return waypoint.with_pose(found)
 
 
+    def exact(self, waypoint: Waypoint) -> Waypoint:
+        """The waypoint as it is (a drawing point: tilting the pen would move its tip), or
+        UnreachableError."""
+        if not self.arm.ik_first_valid(waypoint.pose).valid:
+            reason, detail = explain(self.arm, waypoint.pose)
+            raise UnreachableError(waypoint.pose, reason, detail, name=waypoint.name)
+        return waypoint
+
+
 class Action(Protocol):
     """One step of a task program."""
 

@@ -14,9 +14,9 @@ from .lettering import text_strokes
 from .tool_actions import PickObject, PlaceObject, Pour
 
 POUR_CLEARANCE = 0.02  # between the pot's bottom and the cup's rim while pouring
-CARRY_RISE = 0.05
+CARRY_RISE = 0.03
 TEXT_HEIGHT = 0.025
-TEXT_MARGIN = 0.02
+TEXT_MARGIN = 0.04  # from the sheet's corner nearest x = -inf, y = -inf: in reach at pitch 0
 
 
 def breakfast_program(task, scene: Scene) -> list[Action]:

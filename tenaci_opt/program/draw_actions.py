@@ -74,5 +74,5 @@ class DrawStrokes:
         if tip is not None:
             waypoints.append(W(pose(*tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
                                f"{self.label} lift off"))
-        return [ctx.reachable(w) for w in waypoints], world
+        return [ctx.exact(w) for w in waypoints], world
 

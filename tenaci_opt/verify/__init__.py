@@ -33,7 +33,7 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
         "clearance": clearance,
         "min_clearance_m": clearance["min_clearance"]["clearance_m"],
     }
-    summary = "passed" if passed else "failed: " + "; ".join(failures)
+    summary = "every check passed" if passed else "; ".join(failures)
     return Verification(passed=passed, summary=summary, details=details)
 
 

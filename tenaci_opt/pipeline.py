@@ -1,0 +1,50 @@
+"""From a task file to a verified plan: program, planner, verification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .arm import Arm
+from .errors import PlanFileError
+from .plan import Plan
+from .planners import PlanningProblem, get_planner
+from .program.task_file import load_task
+from .program.tasks import Program, build_program, task_scene
+from .scene import Scene
+from .verify import verify_plan
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedTask:
+    program: Program
+    plan: Plan
+    scene: Scene
+
+
+def plan_task(task_path: str | Path, planner: str, arm: Arm, period: float = 0.05,
+              margin: float = 0.0) -> PlannedTask:
+    """Plan a task file with the named planner and verify the result."""
+    planner_impl = get_planner(planner)
+    task = load_task(task_path)
+    program = build_program(task, arm)
+    scene = task_scene(task)
+    problem = PlanningProblem(arm, program.waypoints, period,
+                              settings={"task": str(task.path.resolve()),
+                                        "scene": str(task.scene_path), "robot": arm.name,
+                                        "margin_m": margin})
+    plan = planner_impl.plan(problem)
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
+    return PlannedTask(program, plan, scene)
+
+
+def scene_of_plan(plan: Plan, plan_path: Path, task_override: str | None = None) -> Scene:
+    """The scene (with the task's cubes) a plan was made for, from its `task` setting."""
+    task_path = task_override or plan.settings.get("task")
+    if not task_path:
+        raise PlanFileError(plan_path, "settings.task",
+                            "the plan does not name its task file; pass --task")
+    if not Path(task_path).is_file():
+        raise PlanFileError(plan_path, "settings.task",
+                            f"the task file {task_path} is not there; pass --task")
+    return task_scene(load_task(task_path))
