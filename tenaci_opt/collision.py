@@ -94,11 +94,13 @@ def moving_solids(attachment: Attachment | None) -> list[_MovingSolid]:
 @dataclass(frozen=True)
 class Clearance:
     """Per sample: the smallest distance (m, negative = penetration, capped at `near`) and the
-    (body, object) pair it is between (empty where nothing is within `near`)."""
+    (body, object) pair it is between (empty where nothing is within `near`); and every pair
+    closer than the call's `contact_below`, as (sample, body, object, distance)."""
 
     distance: np.ndarray
     body: tuple[str, ...]
     obj: tuple[str, ...]
+    contacts: tuple[tuple[int, str, str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,9 @@ class CollisionWorld:
         return solids, [frames[s.frame] @ s.local for s in solids]
 
     def clearance(self, q, opening, attachment: Attachment | None = None,
-                  allowed: frozenset = frozenset()) -> Clearance:
-        """Smallest distance per sample; `allowed` holds (body, object) pairs not checked."""
+                  allowed: frozenset = frozenset(), contact_below: float = 0.0) -> Clearance:
+        """Smallest distance per sample, and every pair closer than `contact_below`;
+        `allowed` holds (body, object) pairs not checked."""
         q = np.atleast_2d(q)
         allowed = allowed | ALWAYS_ALLOWED
         n = q.shape[0]
@@ -151,48 +154,75 @@ class CollisionWorld:
             checks.extend(zip(bound[samples, statics], samples, [s_index] * samples.size, statics,
                               strict=True))
         checks.sort(key=lambda item: item[0])
+        contacts = []
         for bound, k, s_index, st_index in checks:
-            if bound >= best[k]:
-                continue  # cannot beat what this sample already has
+            if bound >= best[k] and bound > contact_below:
+                continue  # can neither beat this sample's best nor be a contact
             solid, static = solids[s_index], self.statics[st_index]
             solid.fcl_object.setTransform(_fcl_transform(poses[s_index][k]))
             d = fcl.distance(solid.fcl_object, static.fcl_object, self._distance_request,
                              fcl.DistanceResult())
             if d < best[k]:
                 best[k], pair_body[k], pair_obj[k] = d, solid.body, static.owner
-        return Clearance(best, tuple(pair_body), tuple(pair_obj))
+            if d < contact_below:
+                contacts.append((int(k), solid.body, static.owner, float(d)))
+        return Clearance(best, tuple(pair_body), tuple(pair_obj), tuple(contacts))
+
+    def _pair_distances(self, solids, poses, items) -> np.ndarray:
+        """FCL distance for each (point index, solid index, static index) in items."""
+        out = np.empty(len(items))
+        for n, (i, s_index, st_index) in enumerate(items):
+            solid = solids[s_index]
+            solid.fcl_object.setTransform(_fcl_transform(poses[s_index][i]))
+            out[n] = fcl.distance(solid.fcl_object, self.statics[st_index].fcl_object,
+                                  self._distance_request, fcl.DistanceResult())
+        return out
 
     def swept_contacts(self, q, opening, attachment: Attachment | None = None,
-                       allowed: frozenset = frozenset(),
-                       sample_clearance: Clearance | None = None) -> list[SweptContact]:
+                       allowed: frozenset = frozenset()) -> list[SweptContact]:
         """Contacts strictly between consecutive samples, the joints moving linearly between
         them (as the servos do over one short step); contacts at the samples themselves are
         the discrete check's.
 
-        Conservative advancement on FCL distances: no point of the arm moves more than
-        D = sum_j |dq_j| * LEVER[j] over a segment, so a segment whose end clearances add up
-        to more than D is free. The others are split in joint space and measured again (all
-        open segments in one batched call per round), down to `CONTACT_RESOLUTION` of motion.
-        (FCL's own continuous collision interpolates each body's pose rather than the joints,
-        and gave different answers from run to run on these boxes.)
+        Conservative advancement on FCL distances, pair by pair (a solid of the arm and an
+        object whose AABBs come near over the segment): no point of the arm moves more than
+        D = sum_j |dq_j| * LEVER[j] over a segment, so a pair whose end distances add up to
+        more than D cannot touch in between. Other segments are split in joint space and
+        measured again (every open pair in one batch per round), down to
+        `CONTACT_RESOLUTION` of motion. (FCL's own continuous collision interpolates each
+        body's pose rather than the joints, and gave different answers from run to run on
+        these boxes.)
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.shape[0] < 2:
             return []
-        if sample_clearance is None:
-            sample_clearance = self.clearance(q, opening, attachment, allowed)
-        d = sample_clearance.distance
-        segment = np.arange(len(q) - 1)  # which sample interval each open piece belongs to
-        t0, t1 = np.zeros(segment.size), np.ones(segment.size)
-        qa, qb, da, db = q[:-1], q[1:], d[:-1], d[1:]
-        first_contact: dict[int, SweptContact] = {}
+        allowed = allowed | ALWAYS_ALLOWED
+        solids, poses = self.solid_poses(q, opening, attachment)
+        pairs = []  # (segment, solid, static)
+        for s_index, (solid, pose) in enumerate(zip(solids, poses, strict=True)):
+            lo, hi = world_aabb(pose, solid.half)
+            swept_lo, swept_hi = np.minimum(lo[:-1], lo[1:]), np.maximum(hi[:-1], hi[1:])
+            active = np.array([(solid.body, st.owner) not in allowed for st in self.statics])
+            overlap = (np.all(swept_lo[:, None] < self._static_hi[None], axis=2)
+                       & np.all(swept_hi[:, None] > self._static_lo[None], axis=2)
+                       & active[None])
+            for k, st_index in zip(*np.nonzero(overlap), strict=True):
+                pairs.append((int(k), s_index, int(st_index)))
+        if not pairs:
+            return []
+        pair = np.array(pairs)
+        da = self._pair_distances(solids, poses, [(k, s, st) for k, s, st in pairs])
+        db = self._pair_distances(solids, poses, [(k + 1, s, st) for k, s, st in pairs])
+        t0, t1 = np.zeros(len(pairs)), np.ones(len(pairs))
+        qa, qb = q[pair[:, 0]], q[pair[:, 0] + 1]
+        first_contact: dict[tuple[int, str, str], SweptContact] = {}  # per segment and pair
         for _ in range(MAX_SPLIT_ROUNDS):
             travel = np.abs(qb - qa) @ LEVER
             still_open = (da > 0) & (db > 0) & (da + db <= travel) & (travel > CONTACT_RESOLUTION)
             if not still_open.any():
                 break
-            segment, t0, t1, qa, qb, da, db, travel = (
-                a[still_open] for a in (segment, t0, t1, qa, qb, da, db, travel))
+            pair, t0, t1, qa, qb, da, db, travel = (
+                a[still_open] for a in (pair, t0, t1, qa, qb, da, db, travel))
             pieces = np.clip(np.ceil(travel / np.maximum(da + db, 2 * CONTACT_RESOLUTION)),
                              2, 16).astype(int)
             owner = np.repeat(np.arange(pieces.size), pieces)
@@ -201,22 +231,24 @@ class CollisionWorld:
             step = (qb - qa)[owner]
             sub_qa = qa[owner] + u0[:, None] * step
             sub_qb = qa[owner] + u1[:, None] * step
-            interior = index < pieces[owner] - 1  # ends inside the piece: to be measured
-            measured = self.clearance(sub_qb[interior], opening, attachment, allowed)
+            interior = np.flatnonzero(index < pieces[owner] - 1)  # new points to measure
+            point_solids, point_poses = self.solid_poses(sub_qb[interior], opening, attachment)
+            measured = self._pair_distances(point_solids, point_poses, [
+                (n, pair[owner[j], 1], pair[owner[j], 2]) for n, j in enumerate(interior)])
             sub_db = db[owner].copy()
-            sub_db[interior] = measured.distance
+            sub_db[interior] = measured
             sub_da = np.empty(owner.size)
             sub_da[index == 0] = da[owner[index == 0]]
             later = np.flatnonzero(index > 0)
             sub_da[later] = sub_db[later - 1]
             span = (t1 - t0)[owner]
             sub_t0, sub_t1 = t0[owner] + u0 * span, t0[owner] + u1 * span
-            for m, j in enumerate(np.flatnonzero(interior)):
-                if measured.distance[m] <= 0:
-                    k = int(segment[owner[j]])
-                    if k not in first_contact or sub_t1[j] < first_contact[k].fraction:
-                        first_contact[k] = SweptContact(k, float(sub_t1[j]), measured.body[m],
-                                                        measured.obj[m])
-            segment, t0, t1 = segment[owner], sub_t0, sub_t1
+            for n, j in enumerate(interior):
+                if measured[n] <= 0:
+                    k, s_index, st_index = (int(v) for v in pair[owner[j]])
+                    key = (k, solids[s_index].body, self.statics[st_index].owner)
+                    if key not in first_contact or sub_t1[j] < first_contact[key].fraction:
+                        first_contact[key] = SweptContact(k, float(sub_t1[j]), *key[1:])
+            pair, t0, t1 = pair[owner], sub_t0, sub_t1
             qa, qb, da, db = sub_qa, sub_qb, sub_da, sub_db
-        return [first_contact[k] for k in sorted(first_contact)]
+        return sorted(first_contact.values(), key=lambda c: (c.sample, c.fraction))

@@ -283,20 +283,26 @@ def load_scene(path: str | Path) -> Scene:
         holder_table.fail("floor", f"{spec.floor} must be below the wall height {spec.height}")
 
     objects: list[SceneObject] = [make_base()]
+    blame: Blame = {}
+
+    def add(obj: SceneObject, table: TomlTable, key: str = "position"):
+        objects.append(obj)
+        blame[obj.name] = (root.path, table.field_name(key))
+
     for i, t in enumerate(root.tables("holders")):
         t.only("name", "position", "yaw")
         x, y = t.vector("position", 2, required=True)
         yaw = math.radians(t.number("yaw")) if t.has("yaw") else None
-        objects.append(make_holder(t.string("name", f"holder{i + 1}"), x, y, spec, yaw))
+        add(make_holder(t.string("name", f"holder{i + 1}"), x, y, spec, yaw), t)
     for i, t in enumerate(root.tables("cubes")):
         t.only("name", "position", "red", "in_holder")
         x, y = t.vector("position", 2, required=True)
         in_holder = t.boolean("in_holder", True)
         name = t.string("name", f"scene cube {i + 1}")
         if in_holder:
-            objects.append(make_holder(f"holder of {name}", x, y, spec))
-        objects.append(make_cube(name, x, y, spec.floor if in_holder else 0.0,
-                                 t.string("red", "up", choices=RED_FACES)))
+            add(make_holder(f"holder of {name}", x, y, spec), t)
+        add(make_cube(name, x, y, spec.floor if in_holder else 0.0,
+                      t.string("red", "up", choices=RED_FACES)), t)
     sheet = None
     if (sheet_table := root.table("sheet")) is not None:
         sheet_table.only("x", "y")
@@ -306,8 +312,7 @@ def load_scene(path: str | Path) -> Scene:
         pen.only("position", "grip_z", "tip_offset")
         x, y = pen.vector("position", 2, required=True)
         tip_offset = pen.number("tip_offset", 0.078, low=0.03, high=0.2)
-        objects.append(make_pen(x, y, tip_offset, pen.number("grip_z", 0.015, low=0.005,
-                                                             high=0.02)))
+        add(make_pen(x, y, tip_offset, pen.number("grip_z", 0.015, low=0.005, high=0.02)), pen)
     for t in root.tables("props"):
         t.only("name", "shape", "position", "z", "size", "radius", "height", "yaw", "graspable",
                "adaptor")
@@ -321,9 +326,9 @@ def load_scene(path: str | Path) -> Scene:
         else:
             size = (t.number("radius", required=True, low=0.001, high=0.2),
                     t.number("height", required=True, low=0.001, high=0.4))
-        objects.append(make_prop(name, shape, x, y, size, math.radians(t.number("yaw", 0.0)),
-                                 t.boolean("graspable", False), t.boolean("adaptor", False),
-                                 t.number("z", 0.0, low=0.0, high=0.3)))
+        add(make_prop(name, shape, x, y, size, math.radians(t.number("yaw", 0.0)),
+                      t.boolean("graspable", False), t.boolean("adaptor", False),
+                      t.number("z", 0.0, low=0.0, high=0.3)), t)
     scene = Scene(
         path=root.path,
         board_x=_range(board, "x", [-0.25, 0.25]),
@@ -336,5 +341,5 @@ def load_scene(path: str | Path) -> Scene:
         auto_holders=root.boolean("auto_holders", True),
         pen_tip_offset=tip_offset,
     )
-    validate_layout(scene)
+    validate_layout(scene, blame)
     return scene

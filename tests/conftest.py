@@ -20,3 +20,21 @@ def arm() -> Arm:
 @pytest.fixture(scope="session")
 def vectors() -> dict:
     return json.loads((DATA / "vectors.json").read_text())
+
+
+TASKS = sorted((REPO / "tasks").glob("*.toml"))
+_PLANNED: dict = {}
+
+
+@pytest.fixture(scope="session")
+def planned():
+    """plan_task(path, planner) with the default arm, computed once per session."""
+    from tenaci_opt.pipeline import plan_task
+
+    def get(path, planner="baseline"):
+        key = (str(path), planner)
+        if key not in _PLANNED:
+            _PLANNED[key] = plan_task(path, planner, Arm.default())
+        return _PLANNED[key]
+
+    return get

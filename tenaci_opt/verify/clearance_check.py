@@ -14,7 +14,7 @@ from ..plan import Plan
 from ..scene import Scene
 from .events import replay
 
-MAX_LISTED = 20
+MAX_LISTED = 50  # contacts listed in the report, one per (stage, kind, body, object)
 
 
 @dataclass(frozen=True)
@@ -35,46 +35,47 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
     contexts, events = replay(plan, arm, scene)
     series = []
     worst = {"clearance_m": np.inf, "stage": None, "time": None, "body": None, "object": None}
-    collisions = []
+    collisions: dict[tuple, dict] = {}  # (stage, kind, body, object) -> first time, worst
+
+    def record(kind: str, stage: int, time: float, body: str, obj: str, distance=None):
+        entry = collisions.setdefault((stage, kind, body, obj), {
+            "kind": kind, "stage": stage, "time": time, "body": body, "object": obj,
+            "samples": 0})
+        entry["samples"] += 1
+        if distance is not None:
+            entry["distance_m"] = min(entry.get("distance_m", np.inf), distance)
+
     worlds: dict[tuple, CollisionWorld] = {}
     previous_q = None
     for k, (stage, ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
         key = tuple(id(o) for o in ctx.objects)
         world = worlds.get(key) or worlds.setdefault(key, CollisionWorld(arm, ctx.objects))
-        result = world.clearance(stage.q, ctx.opening, ctx.attachment, ctx.allowed)
+        result = world.clearance(stage.q, ctx.opening, ctx.attachment, ctx.allowed,
+                                 contact_below=margin)
         series.append(result.distance)
         i = int(np.argmin(result.distance))
         if result.distance[i] < worst["clearance_m"]:
             worst.update(clearance_m=float(result.distance[i]), stage=k, time=float(stage.t[i]),
                          body=result.body[i] or None, object=result.obj[i] or None)
-        for i in np.flatnonzero(result.distance < margin):
-            collisions.append({"kind": "discrete", "stage": k, "time": float(stage.t[i]),
-                               "body": result.body[i], "object": result.obj[i],
-                               "distance_m": float(result.distance[i])})
+        for i, body, obj, distance in result.contacts:
+            record("discrete", k, float(stage.t[i]), body, obj, distance)
         if continuous:
             q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
             times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
-            if previous_q is None:
-                samples = result
-            else:
-                first = world.clearance(previous_q[None], ctx.opening, ctx.attachment, ctx.allowed)
-                samples = type(result)(np.concatenate([first.distance, result.distance]),
-                                       first.body + result.body, first.obj + result.obj)
-            for contact in world.swept_contacts(q, ctx.opening, ctx.attachment, ctx.allowed,
-                                                samples):
+            for contact in world.swept_contacts(q, ctx.opening, ctx.attachment, ctx.allowed):
                 t0, t1 = times[contact.sample], times[contact.sample + 1]
-                collisions.append({"kind": "continuous", "stage": k,
-                                   "time": float(t0 + contact.fraction * (t1 - t0)),
-                                   "body": contact.body, "object": contact.obj})
+                record("continuous", k, float(t0 + contact.fraction * (t1 - t0)), contact.body,
+                       contact.obj)
         previous_q = stage.q[-1]
     if not np.isfinite(worst["clearance_m"]):
         worst["clearance_m"] = None
+    listed = sorted(collisions.values(), key=lambda c: (c["stage"], c["time"]))
     report = {
-        "passed": not collisions,
+        "passed": not listed,
         "margin_m": margin,
         "min_clearance": worst,
-        "n_collisions": len(collisions),
-        "collisions": collisions[:MAX_LISTED],
+        "n_collisions": len(listed),
+        "collisions": listed[:MAX_LISTED],
         "events": [e.to_dict() for e in events],
     }
     return report, ClearanceSeries(tuple(series))

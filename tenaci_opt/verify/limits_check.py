@@ -10,23 +10,27 @@ from ..limits import JointLimits
 from ..plan import Plan
 
 ORDERS = ("velocity", "acceleration", "jerk")
-# A jump is a step between consecutive set-points that is both large (> `jump` rad) and much
-# larger than the steps on either side (a branch flip, a discontinuity), or a gap between one
-# stage's last set-point and the next one's first of more than `stage_gap` rad. Fast but
-# smooth motion is the velocity check's business, not this one's.
+# A jump is a step between consecutive set-points that is large (> `jump` rad), much larger
+# than the smaller of the steps next to it, and more than the joint's velocity limit allows in
+# that interval (a branch flip, a spike); or a gap of more than `stage_gap` rad between one
+# stage's last set-point and the next one's first. Fast but smooth motion is the velocity
+# check's business, not this one's.
 DEFAULT_JUMP = 0.2
 JUMP_CONTRAST = 4.0
 DEFAULT_STAGE_GAP = 0.1
 ROUNDING = 1e-9  # a ratio of 1 + 1e-9 is a limit met with equality, to floating point
 
 
-def jump_steps(steps: np.ndarray, jump: float) -> np.ndarray:
-    """Indices of steps (n,) that are jumps: > jump and > JUMP_CONTRAST x both neighbours."""
+def jump_steps(steps: np.ndarray, allowed: np.ndarray, jump: float) -> np.ndarray:
+    """Indices of the steps (n,) that are jumps (see above); `allowed` (n,) is the largest
+    step the velocity limit permits in each interval."""
     if steps.size == 0:
         return np.zeros(0, dtype=int)
-    padded = np.concatenate([[0.0], steps, [0.0]])
-    neighbours = np.maximum(padded[:-2], padded[2:])
-    return np.flatnonzero((steps > jump) & (steps > JUMP_CONTRAST * neighbours))
+    padded = np.concatenate([[np.inf], steps, [np.inf]])
+    neighbour = np.minimum(padded[:-2], padded[2:])  # the smaller step beside each one
+    neighbour[~np.isfinite(neighbour)] = 0.0  # a stage of one step has none
+    return np.flatnonzero((steps > jump) & (steps > JUMP_CONTRAST * neighbour)
+                          & (steps > allowed))
 
 
 def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
@@ -62,8 +66,11 @@ def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
             if excess[i, j] > position["excess_rad"]:
                 position.update(excess_rad=float(excess[i, j]), stage=k, time=float(times[i]),
                                 joint=int(j) + 1)
-        steps = np.abs(np.diff(stage.q, axis=0)).max(axis=1) if stage.t.size > 1 else np.zeros(0)
-        gaps = [(float(steps[i]), k, float(stage.t[i + 1])) for i in jump_steps(steps, jump)]
+        delta = np.abs(np.diff(stage.q, axis=0))
+        steps = delta.max(axis=1) if stage.t.size > 1 else np.zeros(0)
+        allowed = (np.diff(stage.t)[:, None] * bounds["velocity"]).min(axis=1)
+        gaps = [(float(steps[i]), k, float(stage.t[i + 1]))
+                for i in jump_steps(steps, allowed, jump)]
         if previous_q is not None:
             across = float(np.abs(stage.q[0] - previous_q).max())
             if across > stage_gap:

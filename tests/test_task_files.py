@@ -1,0 +1,56 @@
+"""One test per shipped task file, for both baseline planners."""
+
+import numpy as np
+import pytest
+
+from tenaci_opt.derivatives import stage_derivatives
+from tenaci_opt.plan_io import load_plan, save_plan
+
+from .conftest import TASKS
+
+
+@pytest.mark.parametrize("planner", ["baseline", "baseline-scaled"])
+@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+def test_task_file_plans_and_verifies(planned, path, planner, tmp_path, arm):
+    result = planned(path, planner)
+    plan = result.plan
+    assert plan.planner == planner and plan.stages
+    assert plan.waypoints[0].name == "start"
+    for stage in plan.stages:
+        assert arm.within_limits(stage.q[[0, -1]]).all() or stage.interpolation == "joint"
+    v = plan.verification
+    for key in ("limits", "clearance", "worst_limit", "min_clearance_m"):
+        assert key in v.details
+    # The gripper events the verification replays match what the program grasped.
+    grasped = [e["object"] for e in v.details["clearance"]["events"] if e["event"] == "grasp"]
+    assert grasped and all(g in result.program.initial.objects for g in grasped)
+    loaded = load_plan(save_plan(plan, tmp_path / "plan.json"))
+    assert loaded.verification.passed == v.passed
+    np.testing.assert_array_equal(loaded.stages[-1].q, plan.stages[-1].q)
+
+
+@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+def test_scaled_baseline_keeps_velocity_and_acceleration(planned, path):
+    limits = planned(path, "baseline-scaled").plan.verification.details["limits"]
+    assert limits["velocity"]["passed"] and limits["acceleration"]["passed"]
+    # One of the two is met with equality in every stage: the time is the shortest.
+    reference = planned(path, "baseline").plan
+    scaled = planned(path, "baseline-scaled").plan
+    assert len(scaled.stages) == len(reference.stages)
+    v_max, a_max = np.array(scaled.limits.velocity), np.array(scaled.limits.acceleration)
+    for a, b in zip(reference.stages, scaled.stages, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        if np.ptp(b.q, axis=0).max() < 1e-9:
+            continue  # a dwell: nothing to scale
+        d = stage_derivatives(b)
+        peaks = np.maximum(d.setpoint_peaks, d.dense_peaks)
+        tightest = max((peaks[0] / v_max).max(), (peaks[1] / a_max).max())
+        assert tightest == pytest.approx(1.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+def test_reference_times_break_the_servo_limits(planned, path):
+    """What the reference really did: its hand-tuned times exceed the velocity limit."""
+    limits = planned(path, "baseline").plan.verification.details["limits"]
+    assert limits["velocity"]["ratio"] > 1.0
+    assert not planned(path, "baseline").plan.verification.passed
