@@ -94,7 +94,7 @@ def cmd_show(args) -> int:
     plan = load_plan(path)
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
     scene = scene_of_plan(plan, path, args.task)
-    print(f"wrote {show_plan(plan, arm, scene, args.out)}")
+    print(f"wrote {show_plan(plan, arm, scene, args.out, max_frames=args.frames)}")
     return 0
 
 
@@ -148,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--out", default="plan.png", help=".png for a still, .gif/.mp4 animated")
     show.add_argument("--task", help="task file, if not the one the plan names")
     show.add_argument("--robot", help="robot file; default: the plan's limits")
+    show.add_argument("--frames", type=int, default=300, help="animation frames at most")
     show.set_defaults(handler=cmd_show)
     return parser
 

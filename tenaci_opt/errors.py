@@ -40,14 +40,14 @@ class UnreachableError(TenaciError):
     every reachable branch violates).
     """
 
-    def __init__(self, pose, reason: str, detail: str = "", name: str | None = None):
+    def __init__(self, pose, reason: str, detail: str = "", name: str | None = None,
+                 what: str = "waypoint"):
         self.pose = tuple(float(v) for v in pose)
         self.reason = reason
         self.name = name
-        label = f"waypoint {name!r} " if name else ""
+        label = f"{what} {name!r} " if name else ""
         x, y, z, pitch = self.pose
-        text = (
-            f"{label}pose (x={x:.4f}, y={y:.4f}, z={z:.4f}, pitch={pitch:.4f}) is unreachable: "
-            f"{reason}"
-        )
+        where = (f"at (x={x:.4f}, y={y:.4f})" if what == "cube" else
+                 f"pose (x={x:.4f}, y={y:.4f}, z={z:.4f}, pitch={pitch:.4f})")
+        text = f"{label}{where} is unreachable: {reason}"
         super().__init__(text + (f" ({detail})" if detail else ""))

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .arm import Arm
+from .atomic_io import OutputError
 from .plan import Plan
 from .plotting import (
     ArmDrawing,
@@ -50,7 +51,7 @@ def _timeline(plan: Plan):
     return np.concatenate(times), np.concatenate(stages)
 
 
-def _base_figure(plan: Plan, arm: Arm, scene: Scene):
+def _base_figure(plan: Plan, arm: Arm, scene: Scene, draw_objects: bool = True):
     report, series = clearance_with_series(plan, arm, scene, continuous=False)
     times, stage_of = _timeline(plan)
     q = np.concatenate([s.q for s in plan.stages])
@@ -59,14 +60,16 @@ def _base_figure(plan: Plan, arm: Arm, scene: Scene):
     fig = plt.figure(figsize=(13, 6))
     ax = new_3d_axes(fig, 121, limits=LIMITS)
     ax.view_init(elev=28, azim=-60)
-    for obj in scene.objects:
-        _draw_object(ax, obj)
+    if draw_objects:
+        for obj in scene.objects:
+            _draw_object(ax, obj)
     colours = plt.cm.viridis(np.linspace(0, 1, len(plan.stages)))
     for k in range(len(plan.stages)):
         mine = stage_of == k
         ax.plot(*tcp[mine].T, ".-", ms=2, lw=0.8, color=colours[k])
     verdict = "PASSED" if plan.verification.passed else "FAILED"
     ax.set_title(f"{plan.planner}: {plan.duration:.2f} s, verification {verdict}")
+    fig.subplots_adjust(wspace=0.35)
     graph = fig.add_subplot(122)
     graph.plot(times, clearance * 1000, lw=1.2, color="tab:blue", label="clearance (set-points)")
     graph.axhline(0, color="tab:red", lw=1)
@@ -80,10 +83,14 @@ def _base_figure(plan: Plan, arm: Arm, scene: Scene):
     return fig, ax, graph, q, times, report
 
 
-def show_plan(plan: Plan, arm: Arm, scene: Scene, out: str | Path) -> Path:
+def show_plan(plan: Plan, arm: Arm, scene: Scene, out: str | Path,
+              max_frames: int = 300) -> Path:
     out = Path(out)
     if out.suffix.lower() in (".gif", ".mp4"):
-        return animate_plan(plan, arm, scene, out)
+        return animate_plan(plan, arm, scene, out, max_frames=max_frames)
+    if out.suffix.lower() != ".png":
+        raise OutputError(f"{out}: unknown picture format {out.suffix!r}; allowed: .png, .gif, "
+                          ".mp4")
     fig, ax, _, q, _, _ = _base_figure(plan, arm, scene)
     ArmDrawing(ax, arm).update(q[0])
     return save_figure(fig, out)
@@ -92,7 +99,7 @@ def show_plan(plan: Plan, arm: Arm, scene: Scene, out: str | Path) -> Path:
 def animate_plan(plan: Plan, arm: Arm, scene: Scene, out: Path, fps: int = 20,
                  max_frames: int = 400) -> Path:
     animation_writer(out, fps)  # refuse a bad format before any work
-    fig, ax, graph, q, times, _ = _base_figure(plan, arm, scene)
+    fig, ax, graph, q, times, _ = _base_figure(plan, arm, scene, draw_objects=False)
     contexts, _ = replay(plan, arm, scene)
     from .robot_geometry import body_frames
 
@@ -101,10 +108,19 @@ def animate_plan(plan: Plan, arm: Arm, scene: Scene, out: Path, fps: int = 20,
     drawing = ArmDrawing(ax, arm)
     cursor = graph.axvline(times[0], color="k", lw=0.8)
     carried_artists: list = []
+    world_artists: list = []
+    shown_stage = [-1]
 
     def draw(i):
         drawing.update(q[i])
         cursor.set_xdata([times[i], times[i]])
+        if stage_of[i] != shown_stage[0]:  # the world as it is during this stage
+            for artist in world_artists:
+                artist.remove()
+            world_artists.clear()
+            for obj in contexts[stage_of[i]].objects:
+                world_artists.extend(_draw_object(ax, obj))
+            shown_stage[0] = stage_of[i]
         for artist in carried_artists:
             artist.remove()
         carried_artists.clear()

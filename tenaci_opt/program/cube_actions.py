@@ -83,11 +83,12 @@ class MoveCube:
                 waypoints = _move_waypoints(ctx, self.cube, start, self.finish, approach)
                 break
             except UnreachableError as exc:
-                reasons.append(f"{label}: {exc}")
+                at = f"waypoint {exc.name!r} " if exc.name else ""
+                reasons.append(f"{label}: {at}{exc.reason}")
         else:
             x, y = start.x, start.y
             raise UnreachableError((x, y, 0.0, 0.0), "unreachable with every approach",
-                                   "; ".join(reasons), name=f"cube {self.cube}")
+                                   "; ".join(reasons), name=self.cube, what="cube")
         return waypoints, world.cube_put_down(self.cube, self.finish.x, self.finish.y, cube.red)
 
 

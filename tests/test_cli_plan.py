@@ -1,0 +1,127 @@
+import json
+
+import pytest
+from PIL import Image
+
+from tenaci_opt.cli import main
+
+from .conftest import REPO
+
+TASK_2A = str(REPO / "tasks" / "2a-demo-day.toml")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_plan_writes_the_plan_and_a_summary_even_when_it_fails(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    code, stdout, _ = run(capsys, "plan", TASK_2A, "--planner", "baseline", "--out", str(out))
+    assert code == 0
+    for words in ("18 stages", "motion time 5.25 s", "worst limit ratio", "minimum clearance",
+                  "verdict: FAILED"):
+        assert words in stdout
+    data = json.loads(out.read_text())
+    assert data["planner"] == "baseline" and data["verification"]["passed"] is False
+    assert data["settings"]["task"] == str(REPO / "tasks" / "2a-demo-day.toml")
+
+
+def test_verify_re_checks_and_exits_by_verdict(tmp_path, capsys):
+    failing, passing = tmp_path / "a.json", tmp_path / "b.json"
+    run(capsys, "plan", TASK_2A, "--out", str(failing))
+    run(capsys, "plan", TASK_2A, "--planner", "baseline-scaled", "--out", str(passing))
+    code, stdout, _ = run(capsys, "verify", str(failing))
+    assert code == 1 and "verdict: FAILED" in stdout
+    code, stdout, _ = run(capsys, "verify", str(passing))
+    assert code == 0 and "verdict: PASSED" in stdout
+    # a stricter margin than the plan's clearance fails it
+    code, stdout, _ = run(capsys, "verify", str(passing), "--margin", "0.01")
+    assert code == 1 and "contacts" in stdout
+
+
+def test_show_draws_png_and_gif(tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    run(capsys, "plan", str(REPO / "tasks" / "3-demo-day.toml"), "--out", str(plan))
+    code, stdout, _ = run(capsys, "show", str(plan), "--out", str(tmp_path / "plan.png"))
+    assert code == 0 and Image.open(tmp_path / "plan.png").width > 800
+    code, _, _ = run(capsys, "show", str(plan), "--out", str(tmp_path / "plan.gif"),
+                     "--frames", "6")
+    with Image.open(tmp_path / "plan.gif") as gif:
+        assert code == 0 and gif.n_frames == 6
+    code, _, err = run(capsys, "show", str(plan), "--out", str(tmp_path / "plan.bmp"))
+    assert code == 2 and "allowed: .png, .gif, .mp4" in err
+
+
+def write_task(tmp_path, text):
+    path = tmp_path / "task.toml"
+    scene = "" if "scene =" in text else f'scene = "{REPO / "scenes" / "coursework.toml"}"\n'
+    path.write_text(scene + text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ('kind = "juggle"', "kind: unknown value 'juggle'; allowed: ['move', 'rotate', 'stack'"),
+        ('kind = "move"', "cubes: a 'move' task needs at least one [[cubes]] entry"),
+        ('kind = "move"\n[[cubes]]\nstart = [0.1, 0.15]', "cubes[0].finish: missing"),
+        ('kind = "rotate"\n[[cubes]]\nstart = [0.1, 0.15]\nred = "left"',
+         "cubes[0].red: unknown value 'left'; allowed: ['front', 'back', 'up', 'down']"),
+        ('kind = "rotate"\n[[cubes]]\nstart = [0.1, 0.15]\nred = "up"\nsize = 3',
+         "cubes[0].size: unknown key"),
+        ('kind = "move"\n[[cubes]]\nstart = [0.1, 0.15]\nfinish = [0.1, 0.16]\n'
+         '[[cubes]]\nstart = [0.1, 0.16]\nfinish = [0.0, 0.2]', "overlaps"),
+        ('kind = "move"\n[[cubes]]\nstart = [0.23, 0.29]\nfinish = [0.1, 0.15]',
+         "cubes[0].start: 'holder at cube 1 start' at (0.230, 0.290) reaches off the board"),
+        ('kind = "draw"', "strokes: a 'draw' task needs at least one [[strokes]] entry"),
+        ('kind = "draw"\n[[strokes]]\npoints = [[0.1, 0.1], [0.15, 0.1]]',
+         "strokes[0]: leaves the drawing sheet"),
+        ('kind = "draw"\n[[strokes]]\narc = { start = [-0.1, 0.1], center = [-0.1, 0.12], '
+         'angle = 0 }', "angle: must not be 0"),
+        ('kind = "move"\nscene = 3', "scene: must be a string"),
+    ],
+)
+def test_bad_tasks_write_nothing_and_say_why_in_one_line(tmp_path, capsys, text, words):
+    out = tmp_path / "plan.json"
+    code, stdout, err = run(capsys, "plan", str(write_task(tmp_path, text)), "--out", str(out))
+    assert code == 2 and not out.exists()
+    assert err.startswith("tenaci-opt: error: ") and err.count("\n") == 1, err
+    assert words in err and "Traceback" not in err
+
+
+def test_unreachable_cube_names_the_cube_and_the_reason(tmp_path, capsys):
+    scene = tmp_path / "big.toml"
+    scene.write_text("[board]\nx = [-0.5, 0.5]\ny = [-0.1, 0.5]\n")
+    task = tmp_path / "far.toml"
+    task.write_text(f'kind = "move"\nscene = "{scene}"\n[[cubes]]\nstart = [0.0, 0.42]\n'
+                    'finish = [0.1, 0.15]')
+    code, _, err = run(capsys, "plan", str(task), "--out", str(tmp_path / "p.json"))
+    assert code == 2
+    assert "cube 'cube 1'" in err and "unreachable with every approach" in err
+    assert "facing down" in err and "facing straight" in err and "out of reach" in err
+
+
+def test_missing_scene_and_unwritable_output(tmp_path, capsys):
+    task = tmp_path / "task.toml"
+    task.write_text('kind = "move"\nscene = "nowhere.toml"\n')
+    code, _, err = run(capsys, "plan", str(task))
+    assert code == 2 and "scene: no scene file at" in err
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    code, _, err = run(capsys, "plan", TASK_2A, "--out", str(blocked / "plan.json"))
+    assert code == 2 and "cannot write" in err
+
+
+def test_verify_rejects_foreign_files(tmp_path, capsys):
+    path = tmp_path / "plan.json"
+    path.write_text('{"schema": 7}')
+    code, _, err = run(capsys, "verify", str(path))
+    assert code == 2 and "version 7 is not supported" in err
+
+
+def test_bad_numbers_on_the_command_line(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["plan", TASK_2A, "--period", "-1"])
+    assert info.value.code == 2 and "must be a positive number" in capsys.readouterr().err
