@@ -77,7 +77,13 @@ def cmd_verify(args) -> int:
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
     scene = scene_of_plan(plan, path, args.task)
     margin = plan.settings.get("margin_m", 0.0) if args.margin is None else args.margin
-    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
+    meshes = None
+    if args.meshes:
+        from .mesh_loader import load_robotis_meshes
+
+        meshes = load_robotis_meshes(args.meshes)
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin,
+                                                  robot_meshes=meshes))
     print(_summary(plan, str(path)))
     if args.write:
         save_plan(plan, path)
@@ -141,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     verify.add_argument("--robot", help="robot file; default: the plan's limits")
     verify.add_argument("--margin", type=_non_negative, default=None)
     verify.add_argument("--write", action="store_true", help="store the new verification")
+    verify.add_argument("--meshes", help="folder with the official ROBOTIS STL meshes: check "
+                                         "the arm with them instead of the built-in boxes")
     verify.set_defaults(handler=cmd_verify)
 
     show = sub.add_parser("show", help="draw a plan: scene, arm, tool path, clearance")

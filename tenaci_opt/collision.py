@@ -17,7 +17,7 @@ import numpy as np
 from .arm import Arm
 from .robot_geometry import body_frames, body_primitives
 from .scene import SceneObject
-from .shapes import Primitive, transform, world_aabb
+from .shapes import Primitive, transform, translation, world_aabb
 
 FLOOR = SceneObject("floor", "base", transform((0.0, 0.0, 0.0)),
                     (Primitive.box((-1.0, -1.0, -0.05), (1.0, 1.0, 0.0)),))
@@ -62,6 +62,11 @@ class _MovingSolid:
     local: np.ndarray  # primitive pose in that frame
     half: np.ndarray
     fcl_object: fcl.CollisionObject
+    signed: bool = True  # FCL gives penetration depth (boxes, cylinders), not for meshes
+
+
+# FCL reports -1 for any penetration of a triangle mesh: a contact whose depth is unknown.
+MESH_CONTACT = -1e-6
 
 
 def static_solids(objects) -> list[_StaticSolid]:
@@ -74,21 +79,32 @@ def static_solids(objects) -> list[_StaticSolid]:
     return solids
 
 
-_ROBOT_GEOMETRY = body_primitives()
-
-
-def moving_solids(attachment: Attachment | None) -> list[_MovingSolid]:
-    solids = [
-        _MovingSolid(body, body, p.pose, p.half_extents,
-                     fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()))
-        for body, primitives in _ROBOT_GEOMETRY.items() for p in primitives
-    ]
-    if attachment is not None:
-        for p in attachment.obj.primitives:
-            solids.append(_MovingSolid(attachment.body, "link5", attachment.T_link5_object @ p.pose,
-                                       p.half_extents,
-                                       fcl.CollisionObject(p.fcl_geometry(), fcl.Transform())))
+def robot_solids(meshes: dict | None = None) -> list[_MovingSolid]:
+    """The arm's solids: the built-in boxes, or one triangle mesh per body (for instance the
+    official ROBOTIS meshes, `tenaci_opt.mesh_loader`), each in its body's frame."""
+    if meshes is None:
+        return [
+            _MovingSolid(body, body, p.pose, p.half_extents,
+                         fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()))
+            for body, primitives in body_primitives().items() for p in primitives
+        ]
+    solids = []
+    for body, mesh in meshes.items():
+        lo, hi = mesh.bounds
+        centre = (lo + hi) / 2
+        model = fcl.BVHModel()
+        model.beginModel(len(mesh.vertices), len(mesh.faces))
+        model.addSubModel(np.asarray(mesh.vertices) - centre, np.asarray(mesh.faces))
+        model.endModel()
+        solids.append(_MovingSolid(body, body, translation(*centre), (hi - lo) / 2,
+                                   fcl.CollisionObject(model, fcl.Transform()), signed=False))
     return solids
+
+
+def carried_solids(attachment: Attachment) -> list[_MovingSolid]:
+    return [_MovingSolid(attachment.body, "link5", attachment.T_link5_object @ p.pose,
+                         p.half_extents, fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()))
+            for p in attachment.obj.primitives]
 
 
 @dataclass(frozen=True)
@@ -116,9 +132,14 @@ class SweptContact:
 class CollisionWorld:
     """The floor, the fixed base and a set of scene objects, against the moving arm."""
 
-    def __init__(self, arm: Arm, objects, near: float = DEFAULT_NEAR):
+    def __init__(self, arm: Arm, objects, near: float = DEFAULT_NEAR,
+                 robot: list[_MovingSolid] | None = None):
+        """`robot`: the arm's solids (`robot_solids`), built once and shared between worlds;
+        default the built-in boxes."""
         self.arm = arm
         self.near = near
+        self.robot = robot if robot is not None else robot_solids()
+        self._carried: dict[int, list[_MovingSolid]] = {}
         self.statics = static_solids([FLOOR, *objects])
         self._static_lo = np.array([st.lo for st in self.statics])
         self._static_hi = np.array([st.hi for st in self.statics])
@@ -127,7 +148,12 @@ class CollisionWorld:
     def solid_poses(self, q: np.ndarray, opening, attachment: Attachment | None):
         """(moving solids, world poses (n, 4, 4) per solid) for configurations q (n, 4)."""
         frames = body_frames(self.arm, q, opening).frames
-        solids = moving_solids(attachment)
+        solids = self.robot
+        if attachment is not None:
+            key = id(attachment)
+            if key not in self._carried:
+                self._carried[key] = carried_solids(attachment)
+            solids = solids + self._carried[key]
         return solids, [frames[s.frame] @ s.local for s in solids]
 
     def clearance(self, q, opening, attachment: Attachment | None = None,
@@ -162,6 +188,8 @@ class CollisionWorld:
             solid.fcl_object.setTransform(_fcl_transform(poses[s_index][k]))
             d = fcl.distance(solid.fcl_object, static.fcl_object, self._distance_request,
                              fcl.DistanceResult())
+            if d < 0 and not solid.signed:
+                d = MESH_CONTACT
             if d < best[k]:
                 best[k], pair_body[k], pair_obj[k] = d, solid.body, static.owner
             if d < contact_below:
@@ -174,8 +202,9 @@ class CollisionWorld:
         for n, (i, s_index, st_index) in enumerate(items):
             solid = solids[s_index]
             solid.fcl_object.setTransform(_fcl_transform(poses[s_index][i]))
-            out[n] = fcl.distance(solid.fcl_object, self.statics[st_index].fcl_object,
-                                  self._distance_request, fcl.DistanceResult())
+            d = fcl.distance(solid.fcl_object, self.statics[st_index].fcl_object,
+                             self._distance_request, fcl.DistanceResult())
+            out[n] = MESH_CONTACT if d < 0 and not solid.signed else d
         return out
 
     def swept_contacts(self, q, opening, attachment: Attachment | None = None,

@@ -48,3 +48,34 @@ def test_link5_frame_puts_the_tcp_where_fk_does(arm):
     for name in ("link3", "link4", "link5"):
         np.testing.assert_allclose(home[name][:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]],
                                    atol=1e-12)
+
+
+@needs_meshes
+def test_the_boxes_find_every_contact_the_official_meshes_find(planned, arm):
+    from tenaci_opt.verify.clearance_check import check_clearance
+
+    from .conftest import REPO
+
+    result = planned(REPO / "tasks" / "2c-demo-day.toml")
+    meshes = load_robotis_meshes(MESHES)
+    with_meshes = check_clearance(result.plan, arm, result.scene, robot_meshes=meshes)
+    with_boxes = check_clearance(result.plan, arm, result.scene)
+    assert with_meshes["robot_geometry"] == "meshes" and with_meshes["n_collisions"] > 0
+
+    def pairs(report):
+        return {(c["stage"], c["body"], c["object"]) for c in report["collisions"]
+                if c["kind"] == "discrete"}
+
+    assert pairs(with_meshes) <= pairs(with_boxes)
+    assert (with_meshes["min_clearance"]["clearance_m"]
+            >= with_boxes["min_clearance"]["clearance_m"] - 1e-9)
+
+
+def test_mesh_folder_errors(tmp_path):
+    from tenaci_opt.mesh_loader import MeshFolderError
+
+    with pytest.raises(MeshFolderError, match="not a folder"):
+        load_robotis_meshes(tmp_path / "none")
+    (tmp_path / "link2.stl").write_text("not a mesh")
+    with pytest.raises(MeshFolderError, match="cannot load the mesh"):
+        load_robotis_meshes(tmp_path)

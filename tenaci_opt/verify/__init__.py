@@ -10,10 +10,12 @@ from .limits_check import ORDERS, check_limits
 
 
 def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                continuous: bool = True) -> Verification:
-    """The verdict on `plan` for this arm (its limits) in this scene (the task's start)."""
+                continuous: bool = True, robot_meshes: dict | None = None) -> Verification:
+    """The verdict on `plan` for this arm (its limits) in this scene (the task's start);
+    `robot_meshes` replaces the built-in collision boxes (`tenaci_opt.mesh_loader`)."""
     limits = check_limits(plan, arm.limits)
-    clearance = check_clearance(plan, arm, scene, margin=margin, continuous=continuous)
+    clearance = check_clearance(plan, arm, scene, margin=margin, continuous=continuous,
+                                robot_meshes=robot_meshes)
     worst_name = max(ORDERS, key=lambda n: limits[n]["ratio"])
     failures = [f"{n} {limits[n]['ratio']:.2f}x its limit" for n in ORDERS
                 if not limits[n]["passed"]]

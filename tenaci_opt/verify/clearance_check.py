@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm
-from ..collision import CollisionWorld
+from ..collision import CollisionWorld, robot_solids
 from ..plan import Plan
 from ..scene import Scene
 from .events import replay
@@ -25,14 +25,17 @@ class ClearanceSeries:
 
 
 def check_clearance(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                    continuous: bool = True) -> dict:
-    """The clearance report (goes into the plan's verification)."""
-    return clearance_with_series(plan, arm, scene, margin, continuous)[0]
+                    continuous: bool = True, robot_meshes: dict | None = None) -> dict:
+    """The clearance report (goes into the plan's verification). `robot_meshes`: check the
+    arm with these meshes (body name -> trimesh) instead of the built-in boxes."""
+    return clearance_with_series(plan, arm, scene, margin, continuous, robot_meshes)[0]
 
 
 def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                          continuous: bool = True) -> tuple[dict, ClearanceSeries]:
+                          continuous: bool = True, robot_meshes: dict | None = None
+                          ) -> tuple[dict, ClearanceSeries]:
     contexts, events = replay(plan, arm, scene)
+    robot = robot_solids(robot_meshes)
     series = []
     worst = {"clearance_m": np.inf, "stage": None, "time": None, "body": None, "object": None}
     collisions: dict[tuple, dict] = {}  # (stage, kind, body, object) -> first time, worst
@@ -49,7 +52,9 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
     previous_q = None
     for k, (stage, ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
         key = tuple(id(o) for o in ctx.objects)
-        world = worlds.get(key) or worlds.setdefault(key, CollisionWorld(arm, ctx.objects))
+        if key not in worlds:
+            worlds[key] = CollisionWorld(arm, ctx.objects, robot=robot)
+        world = worlds[key]
         result = world.clearance(stage.q, ctx.opening, ctx.attachment, ctx.allowed,
                                  contact_below=margin)
         series.append(result.distance)
@@ -72,6 +77,7 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
     listed = sorted(collisions.values(), key=lambda c: (c["stage"], c["time"]))
     report = {
         "passed": not listed,
+        "robot_geometry": "meshes" if robot_meshes is not None else "built-in boxes",
         "margin_m": margin,
         "min_clearance": worst,
         "n_collisions": len(listed),
