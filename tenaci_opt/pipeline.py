@@ -32,7 +32,8 @@ def plan_task(task_path: str | Path, planner: str, arm: Arm, period: float = 0.0
     problem = PlanningProblem(arm, program.waypoints, period,
                               settings={"task": str(task.path.resolve()),
                                         "scene": str(task.scene_path), "robot": arm.name,
-                                        "margin_m": margin})
+                                        "margin_m": margin},
+                              scene=scene)
     plan = planner_impl.plan(problem)
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
     return PlannedTask(program, plan, scene)

@@ -9,6 +9,7 @@ from typing import Any, Protocol
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..plan import Plan
+from ..scene import Scene
 from ..waypoint import Waypoint
 
 
@@ -21,6 +22,7 @@ class PlanningProblem:
     waypoints: tuple[Waypoint, ...]
     period: float = 0.05
     settings: dict[str, Any] = field(default_factory=dict)
+    scene: Scene | None = None  # the task's scene at its start (planners that avoid things)
 
 
 class Planner(Protocol):
@@ -41,7 +43,7 @@ def register(name: str):
 
 
 def planner_names() -> list[str]:
-    from . import baseline, baseline_scaled  # noqa: F401  (they register themselves)
+    from . import baseline, baseline_scaled, optimised  # noqa: F401  (they register themselves)
 
     return sorted(_REGISTRY)
 

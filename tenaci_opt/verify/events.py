@@ -24,6 +24,9 @@ from ..scene import Scene, SceneObject
 from ..shapes import transform
 
 GRASP_REACH = 0.015  # m from the TCP to the object's box
+# An object whose bottom is this close to the board (a cube on a 5 mm holder floor) rests on
+# it for the purpose of contact: the board may come within any margin of it at a grasp.
+LOW_ON_THE_BOARD = 0.01
 _TCP_IN_LINK5 = np.array([0.126, 0.0, 0.0, 1.0])
 _CHANGE = 1e-4  # m of opening that counts as a gripper command
 
@@ -67,7 +70,7 @@ def supports(obj: SceneObject, objects) -> set[str]:
         overlaps = np.all(lo[:2] < ohi[:2]) and np.all(hi[:2] > olo[:2])
         if overlaps and olo[2] <= lo[2] + 0.003 and ohi[2] >= lo[2] - 0.003:
             names.add(other.name)
-    if lo[2] < 0.003:
+    if lo[2] < LOW_ON_THE_BOARD:
         names.add("floor")
     return names
 

@@ -1,0 +1,1 @@
+"""The optimised planner: each motion between stops refined by a CasADi/IPOPT NLP."""

@@ -1,0 +1,114 @@
+"""Differentiable collision proxies: spheres on the gripper and a carried object (in the
+link5 frame), oriented boxes for the scene, and the floor plane.
+
+The spheres approximate the verification's geometry (`robot_geometry` boxes); what they miss,
+the FCL check after the solve finds, and the planner grows the spheres and solves again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from ..collision import Attachment
+from ..robot_geometry import FINGER_X, FINGER_Y
+from ..scene import SceneObject
+
+# (x, y, z, radius) in the link5 frame; y of the fingers is added per opening.
+_FINGER_SPHERES = ((0.040, 0.0087, 0.0, 0.014), (0.060, 0.0087, 0.0, 0.013))
+_WRIST_SPHERES = ((0.036, 0.0, 0.009, 0.030), (0.064, 0.042, 0.007, 0.028),
+                  (0.064, -0.042, 0.007, 0.028))
+
+
+@dataclass(frozen=True)
+class Spheres:
+    """centres (n, 3) in the link5 frame, radii (n,), and which ones belong to the gripper's
+    fingers (they may touch what they grasp)."""
+
+    centres: np.ndarray
+    radii: np.ndarray
+    fingers: np.ndarray  # (n,) bool
+    carried: np.ndarray  # (n,) bool: on the carried object
+
+    def grown(self, by: float) -> Spheres:
+        return Spheres(self.centres, self.radii + by, self.fingers, self.carried)
+
+
+def gripper_spheres(opening: float, attachment: Attachment | None) -> Spheres:
+    centres, radii, fingers, carried = [], [], [], []
+    for side in (1.0, -1.0):
+        for x, y, z, r in _FINGER_SPHERES:
+            centres.append((FINGER_X + x, side * (FINGER_Y + opening + y), z))
+            radii.append(r)
+            fingers.append(True)
+            carried.append(False)
+    for x, y, z, r in _WRIST_SPHERES:
+        centres.append((x, y, z))
+        radii.append(r)
+        fingers.append(False)
+        carried.append(False)
+    if attachment is not None:
+        for primitive in attachment.obj.primitives:
+            half = primitive.half_extents
+            pose = attachment.T_link5_object @ primitive.pose
+            for signs in product((-0.5, 0.5), repeat=3):
+                centres.append((pose @ np.append(half * signs, 1.0))[:3])
+                radii.append(float(np.linalg.norm(half / 2)))
+                fingers.append(False)
+                carried.append(True)
+    return Spheres(np.array(centres), np.array(radii), np.array(fingers), np.array(carried))
+
+
+@dataclass(frozen=True)
+class Boxes:
+    """Oriented boxes: centres (m, 3), half extents (m, 3), yaw (m,), owner names."""
+
+    centres: np.ndarray
+    halves: np.ndarray
+    yaws: np.ndarray
+    owners: tuple[str, ...]
+
+    def padded(self, count: int) -> Boxes:
+        """Exactly `count` boxes: extra ones are tiny and far away (same NLP structure)."""
+        extra = count - len(self.owners)
+        if extra < 0:
+            raise ValueError("more boxes than slots")
+        far = np.tile([[0.0, 0.0, -5.0]], (extra, 1))
+        return Boxes(np.vstack([self.centres, far]) if extra else self.centres,
+                     np.vstack([self.halves, np.full((extra, 3), 1e-3)]) if extra else
+                     self.halves,
+                     np.concatenate([self.yaws, np.zeros(extra)]),
+                     self.owners + ("",) * extra)
+
+
+def scene_boxes(objects: list[SceneObject]) -> Boxes:
+    """One oriented box per object: the bounding box of its primitives in its own frame (a
+    holder becomes a solid block as high as its walls: nothing but its own cube goes in)."""
+    centres, halves, yaws, owners = [], [], [], []
+    for obj in objects:
+        corners = []
+        for p in obj.primitives:
+            for signs in product((-1.0, 1.0), repeat=3):
+                corners.append((p.pose @ np.append(p.half_extents * signs, 1.0))[:3])
+        corners = np.array(corners)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        centres.append((obj.pose @ np.append((lo + hi) / 2, 1.0))[:3])
+        halves.append((hi - lo) / 2)
+        yaws.append(float(np.arctan2(obj.pose[1, 0], obj.pose[0, 0])))
+        owners.append(obj.name)
+    if not centres:
+        return Boxes(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), ())
+    return Boxes(np.array(centres), np.array(halves), np.array(yaws), tuple(owners))
+
+
+def near_boxes(boxes: Boxes, points: np.ndarray, reach: float) -> Boxes:
+    """The boxes within `reach` of any of the points (n, 3)."""
+    if not boxes.owners:
+        return boxes
+    outside = np.maximum(np.abs(points[:, None, :] - boxes.centres[None]) -
+                         (boxes.halves[None] + reach), 0.0)
+    keep = np.flatnonzero((np.linalg.norm(outside, axis=2) == 0).any(axis=0))
+    return Boxes(boxes.centres[keep], boxes.halves[keep], boxes.yaws[keep],
+                 tuple(boxes.owners[i] for i in keep))

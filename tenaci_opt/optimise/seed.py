@@ -1,0 +1,75 @@
+"""Seeds for the motion NLP: a joint path on the IK branch that stays continuous along the
+motion (each sample's branch nearest the previous sample), timed like `baseline-scaled`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..arm import Arm
+from ..interpolation import evenly_timed_spline
+from .motions import Motion
+from .transcription import H_MAX, H_MIN
+
+
+def _continuous_ik(arm: Arm, poses: np.ndarray, q_from: np.ndarray, q_to: np.ndarray):
+    """IK along poses (n, 4), each sample nearest the one before; a straight joint-space line
+    between q_from and q_to where some sample has no valid branch."""
+    path = []
+    previous = q_from
+    for pose in poses:
+        choice = arm.ik_nearest(pose, previous)
+        if not bool(choice.valid):
+            return np.linspace(q_from, q_to, len(poses))
+        path.append(choice.q)
+        previous = choice.q
+    return np.array(path)
+
+
+def seed_path(arm: Arm, motion: Motion, waypoints, q_start: np.ndarray,
+              q_end: np.ndarray) -> np.ndarray:
+    """(knots, 4) seed configurations, phase by phase, from q_start to q_end."""
+    vias = [w.pose for w in waypoints[motion.start + 1:motion.end]]
+    pieces = []
+    q_phase_start = q_start
+    for index, phase in enumerate(motion.phases):
+        last = index == len(motion.phases) - 1
+        if phase.kind == "free":
+            knots = np.stack([phase.start_pose, *vias, phase.end_pose])
+            poses = evenly_timed_spline(knots, 1.0, "clamped")(np.linspace(0, 1,
+                                                                           phase.intervals + 1))
+        else:
+            poses = np.linspace(phase.start_pose, phase.end_pose, phase.intervals + 1)
+        q_target = q_end if last else arm.ik_nearest(phase.end_pose, q_phase_start).q
+        if not np.all(np.isfinite(q_target)):
+            q_target = q_end
+        q = _continuous_ik(arm, poses, q_phase_start, q_target)
+        q[0] = q_phase_start
+        if last:
+            q[-1] = q_end
+        pieces.append(q if index == 0 else q[1:])
+        q_phase_start = q[-1]
+    return np.concatenate(pieces)
+
+
+def seed_durations(motion: Motion, path: np.ndarray, total: float) -> np.ndarray:
+    """Interval duration per phase: the total split by each phase's share of joint travel."""
+    lengths, knot = [], 0
+    for phase in motion.phases:
+        segment = path[knot:knot + phase.intervals + 1]
+        lengths.append(float(np.abs(np.diff(segment, axis=0)).sum()) + 1e-3)
+        knot += phase.intervals
+    shares = np.array(lengths) / sum(lengths)
+    counts = np.array([p.intervals for p in motion.phases])
+    return np.clip(total * shares / counts, H_MIN, H_MAX)
+
+
+def seed_derivatives(path: np.ndarray, h_per_interval: np.ndarray):
+    """Velocity and acceleration at the knots and jerk per interval, by finite differences,
+    at rest at both ends."""
+    times = np.concatenate([[0.0], np.cumsum(h_per_interval)])
+    v = np.gradient(path, times, axis=0)
+    v[0] = v[-1] = 0
+    a = np.gradient(v, times, axis=0)
+    a[0] = a[-1] = 0
+    j = np.diff(a, axis=0) / h_per_interval[:, None]
+    return v, a, j

@@ -1,0 +1,127 @@
+"""One motion through its NLP: parameters, bounds, warm start, solve, and sampling."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arm import Arm
+from ..limits import JointLimits
+from .motions import Motion
+from .proxies import Boxes, Spheres
+from .transcription import H_MAX, H_MIN, POSITION_INSET, Structure, build_nlp
+
+
+@dataclass(frozen=True)
+class OptimiserSettings:
+    margin: float = 0.005  # clearance FCL must find, m
+    cushion: float = 0.0005  # the spheres keep margin + cushion, so rounding cannot fail it
+    tolerance_xy: float = 0.0005  # vertical legs and strokes, m
+    tolerance_pitch: float = 0.002  # rad, on strokes (the pen tip moves 78 mm x the error)
+    vertical_pitch: float = 0.3  # rad the pitch may change along a vertical leg
+    rise: float = 0.03  # m of straight vertical retreat and approach at a grasp or release
+    smoothness: float = 0.01  # weight of the integrated squared (normalised) jerk
+    free_intervals: int = 16
+    vertical_intervals: int = 4
+    rounds: int = 3  # solve, check with FCL, grow the spheres, solve again
+    box_reach: float = 0.08  # boxes farther than this from the seed's spheres are left out
+    sample_period: float = 0.01  # s between set-points: the executor's period (ROBOTIS: 10 ms)
+    # Kept in hand below the Arm's bounds: the verification's cubic-spline resample of
+    # jerk-limited set-points overshoots acceleration by ~2% and jerk by ~15% (measured).
+    acceleration_headroom: float = 0.97
+    jerk_headroom: float = 0.85
+
+
+@dataclass(frozen=True)
+class MotionSolution:
+    success: bool
+    status: str
+    knots_q: np.ndarray  # (knots, 4)
+    knots_v: np.ndarray
+    knots_a: np.ndarray
+    jerk: np.ndarray  # (intervals, 4)
+    h: np.ndarray  # (intervals,)
+    solve_seconds: float
+    x: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.h.sum())
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """q at times (n,) in [0, duration], exactly (cubic within each interval)."""
+        starts = np.concatenate([[0.0], np.cumsum(self.h)[:-1]])
+        k = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(self.h) - 1)
+        tau = (times - starts[k])[:, None]
+        return (self.knots_q[k] + self.knots_v[k] * tau + self.knots_a[k] * tau**2 / 2
+                + self.jerk[k] * tau**3 / 6)
+
+
+def structure_of(motion: Motion, spheres: Spheres, boxes: Boxes) -> Structure:
+    return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
+                     len(spheres.radii), len(boxes.owners))
+
+
+def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
+                 seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
+                 spheres: Spheres, boxes: Boxes, mask: np.ndarray, floor_mask: np.ndarray,
+                 settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
+    structure = structure_of(motion, spheres, boxes)
+    nlp = build_nlp(arm, structure)
+    n_knots, n_int, n_phase = structure.knots, structure.intervals, len(motion.phases)
+    # Inside the limits by the inset, unless a stop itself is closer to them (the reference's
+    # orientation search leaves stops right at a limit).
+    ends = np.stack([q_start, q_end])
+    lower = np.minimum(np.array(limits.lower) + POSITION_INSET, ends.min(axis=0))
+    upper = np.maximum(np.array(limits.upper) - POSITION_INSET, ends.max(axis=0))
+    v_max = np.array(limits.velocity)
+    a_max = np.array(limits.acceleration) * settings.acceleration_headroom
+    j_max = np.array(limits.jerk) * settings.jerk_headroom
+    q_lo = np.tile(lower[:, None], (1, n_knots))
+    q_hi = np.tile(upper[:, None], (1, n_knots))
+    q_lo[:, 0] = q_hi[:, 0] = q_start
+    q_lo[:, -1] = q_hi[:, -1] = q_end
+    v_lo, v_hi = np.tile(-v_max[:, None], (1, n_knots)), np.tile(v_max[:, None], (1, n_knots))
+    a_lo, a_hi = np.tile(-a_max[:, None], (1, n_knots)), np.tile(a_max[:, None], (1, n_knots))
+    for bound in (v_lo, v_hi, a_lo, a_hi):
+        bound[:, [0, -1]] = 0.0
+    j_lo, j_hi = np.tile(-j_max[:, None], (1, n_int)), np.tile(j_max[:, None], (1, n_int))
+    order = "F"  # CasADi vec() stacks columns
+    lbx = np.concatenate([q_lo.ravel(order), v_lo.ravel(order), a_lo.ravel(order),
+                          j_lo.ravel(order), np.full(n_phase, H_MIN)])
+    ubx = np.concatenate([q_hi.ravel(order), v_hi.ravel(order), a_hi.ravel(order),
+                          j_hi.ravel(order), np.full(n_phase, H_MAX)])
+    if warm is None:
+        phase_h = []
+        k = 0
+        for phase in motion.phases:
+            phase_h.append(seed_h[k])
+            k += phase.intervals
+        x0 = np.concatenate([seed_q.T.ravel(order), seed_v.T.ravel(order),
+                             seed_a.T.ravel(order), seed_j.T.ravel(order), phase_h])
+    else:
+        x0 = warm
+    x0 = np.clip(x0, lbx, ubx)
+    anchors = np.column_stack([np.concatenate([p.start_pose, p.end_pose])
+                               for p in motion.phases])
+    p = np.concatenate([
+        anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
+        boxes.centres.T.ravel(order), boxes.halves.T.ravel(order), boxes.yaws,
+        mask.ravel(order), floor_mask.ravel(order),
+        [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
+        [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
+         settings.vertical_pitch],
+        [settings.rise], [settings.smoothness]])
+    started = time.perf_counter()
+    result = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    seconds = time.perf_counter() - started
+    stats = nlp.solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    x = np.array(result["x"]).ravel()
+    Q, V, A, J, H = (np.array(m) for m in nlp.unpack(x))
+    h = np.concatenate([np.full(ph.intervals, H.ravel()[i]) for i, ph in
+                        enumerate(motion.phases)])
+    success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+    return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x)

@@ -1,0 +1,190 @@
+"""The motion NLP: piecewise-constant jerk between knots, one interval duration per phase.
+
+Decision variables: joint position, velocity and acceleration at every knot, the jerk on every
+interval, and each phase's interval duration. Integrating constant jerk exactly keeps the
+acceleration piecewise linear, so |a| and |j| bounded at the knots hold everywhere; velocity
+is piecewise quadratic and bulges at most j_max h^2 / 8 above its knot values, which the
+velocity constraint includes. Positions are kept 0.02 rad inside the limits for the same
+reason (a_max h^2 / 8 with h <= H_MAX).
+
+Everything that changes between motions (end configurations, phase anchors, spheres, boxes,
+masks, limits, margin) is a parameter, so one solver serves every motion of one structure
+(phase kinds and interval counts, sphere and box counts): built once, called many times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..arm import Arm
+
+H_MIN, H_MAX = 0.002, 0.08
+POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between knots
+BIG = 10.0  # relaxes a masked-out collision constraint
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What fixes the NLP's shape."""
+
+    phases: tuple[tuple[str, int], ...]  # (kind, intervals)
+    spheres: int
+    boxes: int
+
+    @property
+    def intervals(self) -> int:
+        return sum(n for _, n in self.phases)
+
+    @property
+    def knots(self) -> int:
+        return self.intervals + 1
+
+
+@dataclass(frozen=True, eq=False)
+class MotionNLP:
+    structure: Structure
+    solver: ca.Function
+    n_x: int
+    n_g: int
+    lbg: np.ndarray
+    ubg: np.ndarray
+    unpack: ca.Function  # x -> (Q, V, A, J, H)
+    tcp: ca.Function  # q -> (x, y, z, pitch)
+
+
+def _tcp_expr(arm: Arm, q):
+    (frame,) = arm.link_frames_symbolic(q)[-1:]
+    return ca.vertcat(frame[0, 3], frame[1, 3], frame[2, 3], -(q[1] + q[2] + q[3]))
+
+
+def _link5_expr(arm: Arm, q):
+    from ..robot_geometry import _DH_TO_URDF
+
+    joint4 = arm.link_frames_symbolic(q)[3]
+    return ca.mtimes(joint4, ca.DM(_DH_TO_URDF))
+
+
+def _box_distance(p, centre, half, yaw):
+    """Signed distance from point p to an oriented box (yaw about z), smooth outside."""
+    c, s = ca.cos(yaw), ca.sin(yaw)
+    d = p - centre
+    local = ca.vertcat(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
+    excess = ca.fabs(local) - half
+    outside = ca.sqrt(ca.sumsqr(ca.fmax(excess, 0)) + 1e-10)
+    inside = ca.fmin(ca.mmax(excess), 0)
+    return outside + inside
+
+
+@lru_cache(maxsize=64)
+def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
+    n_knots, n_int, n_phase = structure.knots, structure.intervals, len(structure.phases)
+    S, B = structure.spheres, structure.boxes
+    Q = ca.SX.sym("Q", 4, n_knots)
+    V = ca.SX.sym("V", 4, n_knots)
+    A = ca.SX.sym("A", 4, n_knots)
+    J = ca.SX.sym("J", 4, n_int)
+    H = ca.SX.sym("H", n_phase)
+    x = ca.vertcat(ca.vec(Q), ca.vec(V), ca.vec(A), ca.vec(J), H)
+
+    anchors = ca.SX.sym("anchors", 8, n_phase)  # start pose, end pose per phase
+    centres = ca.SX.sym("centres", 3, S)
+    radii = ca.SX.sym("radii", S)
+    box_c = ca.SX.sym("box_c", 3, B)
+    box_h = ca.SX.sym("box_h", 3, B)
+    box_yaw = ca.SX.sym("box_yaw", B)
+    mask = ca.SX.sym("mask", n_knots, B)  # 1: the box counts at this knot
+    floor_mask = ca.SX.sym("floor_mask", n_knots, S)  # 1: the sphere must clear the floor
+    limits = ca.SX.sym("limits", 3)  # velocity, acceleration, jerk (the tightest joint's)
+    v_max = ca.SX.sym("v_max", 4)
+    margin = ca.SX.sym("margin")
+    tolerance = ca.SX.sym("tolerance", 4)  # vertical xy, segment distance, stroke pitch,
+    # vertical-leg pitch
+    rise = ca.SX.sym("rise")
+    weight = ca.SX.sym("weight")
+    p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(box_c), ca.vec(box_h),
+                   box_yaw, ca.vec(mask), ca.vec(floor_mask), limits, v_max, margin, tolerance, rise,
+                   weight)
+
+    g, lbg, ubg = [], [], []
+
+    def add(expr, low, high):
+        g.append(expr)
+        n = expr.numel()
+        lbg.extend([low] * n if np.isscalar(low) else list(low))
+        ubg.extend([high] * n if np.isscalar(high) else list(high))
+
+    def within(expr, tol):
+        """|expr| <= tol, for a tolerance that is a parameter (bounds must be numbers)."""
+        add(expr - tol, -ca.inf, 0)
+        add(-expr - tol, -ca.inf, 0)
+
+    tcp_fun = ca.Function("tcp", [Q[:, 0]], [_tcp_expr(arm, Q[:, 0])])
+    link5_fun = ca.Function("link5", [Q[:, 0]], [_link5_expr(arm, Q[:, 0])])
+    phase_of_interval = [i for i, (_, n) in enumerate(structure.phases) for _ in range(n)]
+    jerk_max = limits[2]
+    time = 0
+    smooth = 0
+    for k in range(n_int):
+        h = H[phase_of_interval[k]]
+        q, v, a, j = Q[:, k], V[:, k], A[:, k], J[:, k]
+        add(Q[:, k + 1] - (q + v * h + a * h**2 / 2 + j * h**3 / 6), 0, 0)
+        add(V[:, k + 1] - (v + a * h + j * h**2 / 2), 0, 0)
+        add(A[:, k + 1] - (a + j * h), 0, 0)
+        bulge = jerk_max * h**2 / 8
+        for knot in (k, k + 1):
+            add(V[:, knot] + bulge - v_max, -ca.inf, 0)
+            add(-V[:, knot] + bulge - v_max, -ca.inf, 0)
+        time += h
+        smooth += ca.sumsqr(j) * h / jerk_max**2
+
+    # path constraints by phase, at every knot of the phase
+    knot = 0
+    for index, (kind, n) in enumerate(structure.phases):
+        start, end = anchors[:4, index], anchors[4:, index]
+        for i in range(n + 1):
+            pose = tcp_fun(Q[:, knot + i])
+            if kind in ("retreat", "approach"):
+                # straight up from (down to) the stop: its x, y and pitch all the way
+                within(pose[0:2] - start[0:2], tolerance[0])
+                stop = start if kind == "retreat" else end
+                within(pose[3] - stop[3], tolerance[3])
+            elif kind == "segment":
+                along = end[0:3] - start[0:3]
+                length = ca.sqrt(ca.sumsqr(along) + 1e-12)
+                u = along / length
+                rel = pose[0:3] - start[0:3]
+                s = ca.dot(rel, u)
+                add(ca.sumsqr(rel - s * u) - tolerance[1] ** 2, -ca.inf, 0)
+                add(s + tolerance[1], 0, ca.inf)
+                add(s - length - tolerance[1], -ca.inf, 0)
+                within(pose[3] - start[3], tolerance[2])
+        if kind == "retreat":  # the phase ends `rise` above the stop it left
+            add(tcp_fun(Q[:, knot + n])[2] - start[2] - rise, 0, ca.inf)
+        elif kind == "approach":  # and the approach starts `rise` above the stop it reaches
+            add(tcp_fun(Q[:, knot])[2] - end[2] - rise, 0, ca.inf)
+        knot += n
+
+    # clearance at every knot: spheres to boxes (masked) and to the floor
+    for k in range(n_knots):
+        frame = link5_fun(Q[:, k])
+        world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, S)
+        add(world[2, :].T - radii - margin + (1 - floor_mask[k, :].T) * BIG, 0, ca.inf)
+        for b in range(B):
+            for s_index in range(S):
+                d = _box_distance(world[:, s_index], box_c[:, b], box_h[:, b], box_yaw[b])
+                add(d - radii[s_index] - margin + (1 - mask[k, b]) * BIG, 0, ca.inf)
+
+    f = time + weight * smooth
+    nlp = {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}
+    options = {"expand": True, "print_time": False,
+               "ipopt": {"print_level": int(__import__("os").environ.get("TENACI_IPOPT_PRINT", "0")), "max_iter": 400, "tol": 1e-6,
+                         "acceptable_tol": 1e-4, "acceptable_iter": 5,
+                         "sb": "yes"}}
+    solver = ca.nlpsol("motion", "ipopt", nlp, options)
+    unpack = ca.Function("unpack", [x], [Q, V, A, J, H])
+    return MotionNLP(structure, solver, x.numel(), len(lbg), np.array(lbg, float),
+                     np.array(ubg, float), unpack, tcp_fun)

@@ -1,0 +1,205 @@
+"""`optimised`: every motion between stops refined by the CasADi/IPOPT NLP of
+`tenaci_opt.optimise`, checked with FCL on the verification's geometry, re-solved with grown
+collision spheres where FCL finds less than the margin, and replaced by the `baseline-scaled`
+stages of that motion (marked in the plan) when it cannot be made to work."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..collision import CollisionWorld
+from ..errors import InvalidInputError, UnreachableError
+from ..interpolation import sample_times
+from ..optimise.motions import Motion, split_motions
+from ..optimise.proxies import Boxes, gripper_spheres, near_boxes, scene_boxes
+from ..optimise.seed import seed_derivatives, seed_durations, seed_path
+from ..optimise.solve import MotionSolution, OptimiserSettings, solve_motion
+from ..plan import Plan, Stage
+from ..robot_geometry import GRIPPER_BODIES, body_frames
+from ..verify.events import replay
+from .base import PlanningProblem, register
+from .baseline_scaled import BaselineScaledPlanner
+
+CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
+
+
+def _box_slots(count: int) -> int:
+    return max(4, int(np.ceil(count / 4)) * 4)
+
+
+@register("optimised")
+class OptimisedPlanner:
+    name = "optimised"
+
+    def __init__(self, settings: OptimiserSettings | None = None):
+        self.settings = settings or OptimiserSettings()
+
+    def plan(self, problem: PlanningProblem) -> Plan:
+        if problem.scene is None:
+            raise InvalidInputError("the optimised planner needs the task's scene")
+        arm, waypoints, s = problem.arm, list(problem.waypoints), self.settings
+        fallback_plan = BaselineScaledPlanner().plan(problem)
+        motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
+        stop_q = self._stop_configurations(waypoints, motions)
+        seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
+        # The world at each motion (what is carried, what may be touched) from a plan of the
+        # seeds: the gripper acts only at stops, which the seeds reach exactly.
+        seed_stages = [Stage(t=np.linspace(0, 1, len(q)), q=q, gripper=waypoints[m.end].gripper,
+                             waypoint=m.end) for m, (q, _) in zip(motions, seeds, strict=True)]
+        seed_plan = Plan(self.name, arm.limits, tuple(waypoints), tuple(seed_stages))
+        contexts, _ = replay(seed_plan, arm, problem.scene)
+        stages, report = [], []
+        for motion, (q_seed, total), ctx in zip(motions, seeds, contexts, strict=True):
+            if motion.dwell:
+                duration = max(waypoints[motion.end].time, problem.period)
+                t = sample_times(duration, problem.period)
+                stages.append(Stage(t=t, q=np.repeat(q_seed[:1], t.size, axis=0),
+                                    gripper=waypoints[motion.end].gripper,
+                                    interpolation="optimised", name=waypoints[motion.end].name,
+                                    waypoint=motion.end))
+                report.append(self._entry(waypoints, motion, "dwell", duration=duration))
+                continue
+            outcome = self._optimise(arm, problem, motion, q_seed, total, ctx)
+            solution, entry = outcome
+            report.append(entry)
+            if solution is None:
+                stages.extend(st for st in fallback_plan.stages
+                              if motion.start < st.waypoint <= motion.end)
+                continue
+            times = sample_times(solution.duration, s.sample_period)
+            if solution.duration - times[-1] > 1e-6:
+                times = np.append(times, solution.duration)
+            stages.append(Stage(t=times, q=solution.sample(times),
+                                gripper=waypoints[motion.end].gripper,
+                                interpolation="optimised", name=waypoints[motion.end].name,
+                                waypoint=motion.end))
+        fallbacks = [e for e in report if e["status"] == "fallback"]
+        settings = {**problem.settings, "period": s.sample_period,
+                    "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
+                                  "rise_m": s.rise, "motions": report,
+                                  "fallbacks": len(fallbacks)}}
+        return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
+
+    # -- pieces -------------------------------------------------------------------------
+
+    @staticmethod
+    def _stop_configurations(waypoints, motions: list[Motion]) -> dict[int, np.ndarray]:
+        """Each stop's configuration: the reference's first valid branch (exact pose), so a
+        fallback motion joins its neighbours."""
+        from ..arm import Arm  # noqa: F401
+
+        out = {}
+        for m in motions:
+            for index in (m.start, m.end):
+                if index not in out:
+                    out[index] = None
+        return out
+
+    def _seed(self, arm, motion: Motion, waypoints, stop_q, fallback_plan):
+        for index in (motion.start, motion.end):
+            if stop_q[index] is None:
+                w = waypoints[index]
+                stop_q[index] = arm.ik_one(w.pose, name=w.name)
+        q = seed_path(arm, motion, waypoints, stop_q[motion.start], stop_q[motion.end])
+        total = sum(st.duration for st in fallback_plan.stages
+                    if motion.start < st.waypoint <= motion.end)
+        return q, max(total, 0.05)
+
+    @staticmethod
+    def _entry(waypoints, motion: Motion, status: str, **fields) -> dict:
+        return {"from": waypoints[motion.start].name, "to": waypoints[motion.end].name,
+                "status": status, **fields}
+
+    def _optimise(self, arm, problem, motion: Motion, q_seed, total, ctx):
+        s = self.settings
+        waypoints = problem.waypoints
+        spheres = gripper_spheres(ctx.opening, ctx.attachment)
+        frames = body_frames(arm, q_seed, ctx.opening).frames["link5"]
+        seed_points = ((frames[:, :3, :3] @ spheres.centres.T).transpose(0, 2, 1)
+                       + frames[:, None, :3, 3])
+        boxes = near_boxes(scene_boxes(list(ctx.objects)), seed_points.reshape(-1, 3),
+                           s.box_reach)
+        boxes = boxes.padded(_box_slots(len(boxes.owners)))
+        touchable = {obj for body, obj in ctx.allowed if body in GRIPPER_BODIES}
+        mask = self._mask(motion, boxes, touchable)
+        floor_mask = self._floor_mask(motion, spheres, ctx.attachment)
+        h = np.concatenate([np.full(p.intervals, v) for p, v in
+                            zip(motion.phases, seed_durations(motion, q_seed, total),
+                                strict=True)])
+        v, a, j = seed_derivatives(q_seed, h)
+        world = CollisionWorld(arm, ctx.objects)
+        warm, grown = None, 0.0
+        solve_seconds, last = 0.0, None
+        def solve(sphere_set, box_mask, floor, start):
+            return solve_motion(arm, arm.limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
+                                a, j, sphere_set, boxes, box_mask, floor, s, start)
+
+        for round_index in range(s.rounds):
+            try:
+                solution = solve(spheres.grown(grown), mask, floor_mask, warm)
+                solve_seconds += solution.solve_seconds
+                if not solution.success and warm is None:
+                    # From the seed IPOPT can get lost between the clearance constraints;
+                    # the same motion without them is easy, and a good start for them.
+                    free = solve(spheres, mask * 0, floor_mask * 0, None)
+                    solution = solve(spheres.grown(grown), mask, floor_mask, free.x)
+                    solve_seconds += free.solve_seconds + solution.solve_seconds
+            except (RuntimeError, UnreachableError) as exc:
+                return None, self._entry(waypoints, motion, "fallback",
+                                         reason=f"solver error: {exc}")
+            last = solution
+            if not solution.success:
+                return None, self._entry(waypoints, motion, "fallback",
+                                         reason=f"IPOPT: {solution.status}",
+                                         solve_s=round(solve_seconds, 4))
+            clearance = self._fcl_clearance(world, solution, ctx)
+            if clearance >= s.margin - 1e-6:  # rounding: a cube in its holder is 5.0 mm up
+                return solution, self._entry(
+                    waypoints, motion, "optimised", duration=round(solution.duration, 4),
+                    seed_duration=round(total, 4), solve_s=round(solve_seconds, 4),
+                    rounds=round_index + 1, min_clearance_m=round(clearance, 5),
+                    sphere_growth_m=round(grown, 4))
+            grown += s.margin - clearance + 0.001
+            warm = solution.x
+        return None, self._entry(waypoints, motion, "fallback",
+                                 reason=f"clearance {clearance * 1000:.1f} mm after "
+                                        f"{s.rounds} rounds (margin {s.margin * 1000:.0f} mm)",
+                                 solve_s=round(solve_seconds, 4),
+                                 duration=round(last.duration, 4) if last else None)
+
+    @staticmethod
+    def _mask(motion: Motion, boxes: Boxes, touchable: set[str]) -> np.ndarray:
+        """1 where a box counts: everywhere, except that what the grasp touches (the object
+        and its support) is free in the vertical approach and retreat."""
+        rows = []
+        for phase in motion.phases:
+            row = np.array([0.0 if (phase.kind in ("retreat", "approach") and owner in
+                                    touchable) else 1.0 for owner in boxes.owners])
+            rows.extend([row] * phase.intervals)
+        last = motion.phases[-1]
+        rows.append(np.array([0.0 if (last.kind == "approach" and owner in touchable) else 1.0
+                              for owner in boxes.owners]))
+        return np.array(rows)
+
+    @staticmethod
+    def _floor_mask(motion: Motion, spheres, attachment) -> np.ndarray:
+        """(knots, spheres): 1 where a sphere must clear the floor by the margin. A carried
+        object rests near the floor at its grasp and release (vertical legs), and a pen
+        writes on the paper (all the way)."""
+        free = np.ones(len(spheres.radii))
+        relaxed = np.where(spheres.carried, 0.0, 1.0)
+        pen = attachment is not None and attachment.obj.kind == "pen"
+        rows = []
+        for phase in motion.phases:
+            vertical = phase.kind in ("retreat", "approach")
+            rows.extend([relaxed if (vertical or pen) else free] * phase.intervals)
+        rows.append(relaxed if (motion.phases[-1].kind == "approach" or pen) else free)
+        rows[0] = relaxed if (motion.phases[0].kind == "retreat" or pen) else rows[0]
+        return np.array(rows)
+
+    @staticmethod
+    def _fcl_clearance(world: CollisionWorld, solution: MotionSolution, ctx) -> float:
+        times = np.arange(0.0, solution.duration, CHECK_STEP)
+        q = solution.sample(np.append(times, solution.duration))
+        result = world.clearance(q, ctx.opening, ctx.attachment, ctx.allowed)
+        return float(result.distance.min())
