@@ -25,6 +25,7 @@ from ..arm import Arm
 H_MIN, H_MAX = 0.002, 0.08
 POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between knots
 BIG = 10.0  # relaxes a masked-out collision constraint
+IPOPT_PRINT_LEVEL = 0  # 5 to watch the iterations
 
 
 @dataclass(frozen=True)
@@ -106,8 +107,8 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     rise = ca.SX.sym("rise")
     weight = ca.SX.sym("weight")
     p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(box_c), ca.vec(box_h),
-                   box_yaw, ca.vec(mask), ca.vec(floor_mask), limits, v_max, margin, tolerance, rise,
-                   weight)
+                   box_yaw, ca.vec(mask), ca.vec(floor_mask), limits, v_max, margin, tolerance,
+                   rise, weight)
 
     g, lbg, ubg = [], [], []
 
@@ -181,7 +182,7 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     f = time + weight * smooth
     nlp = {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}
     options = {"expand": True, "print_time": False,
-               "ipopt": {"print_level": int(__import__("os").environ.get("TENACI_IPOPT_PRINT", "0")), "max_iter": 400, "tol": 1e-6,
+               "ipopt": {"print_level": IPOPT_PRINT_LEVEL, "max_iter": 400, "tol": 1e-6,
                          "acceptable_tol": 1e-4, "acceptable_iter": 5,
                          "sb": "yes"}}
     solver = ca.nlpsol("motion", "ipopt", nlp, options)
