@@ -24,9 +24,7 @@ from ..scene import Scene, SceneObject
 from ..shapes import transform
 
 GRASP_REACH = 0.015  # m from the TCP to the object's box
-# An object whose bottom is this close to the board (a cube on a 5 mm holder floor) rests on
-# it for the purpose of contact: the board may come within any margin of it at a grasp.
-LOW_ON_THE_BOARD = 0.01
+LOW_ON_THE_BOARD = 0.003  # an object this close to the board rests on it
 _TCP_IN_LINK5 = np.array([0.126, 0.0, 0.0, 1.0])
 _CHANGE = 1e-4  # m of opening that counts as a gripper command
 
