@@ -49,6 +49,15 @@ def _summary(plan, label: str) -> str:
         cap = " or more" if value is not None and not clearance["body"] else ""
         lines.append(f"worst limit ratio: {worst['ratio']:.2f} ({worst['name']})")
         lines.append(f"minimum clearance: {shown}{cap}{where}")
+    optimiser = plan.settings.get("optimiser")
+    if optimiser:
+        motions = optimiser["motions"]
+        done = sum(m["status"] == "optimised" for m in motions)
+        lines.append(f"optimised motions: {done} of {len(motions)}; fallbacks to "
+                     f"baseline-scaled: {optimiser['fallbacks']}")
+        for m in motions:
+            if m["status"] == "fallback":
+                lines.append(f"  fallback {m['from']} -> {m['to']}: {m['reason']}")
     lines.append(f"verdict: {'PASSED' if v.passed else 'FAILED'} ({v.summary})")
     return "\n".join(lines)
 

@@ -59,7 +59,9 @@ def test_the_boxes_find_every_contact_the_official_meshes_find(planned, arm):
     result = planned(REPO / "tasks" / "2c-demo-day.toml")
     meshes = load_robotis_meshes(MESHES)
     with_meshes = check_clearance(result.plan, arm, result.scene, robot_meshes=meshes)
-    with_boxes = check_clearance(result.plan, arm, result.scene)
+    # FCL cannot tell a mesh touching the board from one in it: compare with the boxes'
+    # contacts, touching included
+    with_boxes = check_clearance(result.plan, arm, result.scene, margin=1e-6)
     assert with_meshes["robot_geometry"] == "meshes" and with_meshes["n_collisions"] > 0
 
     def pairs(report):

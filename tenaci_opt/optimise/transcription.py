@@ -26,6 +26,7 @@ H_MIN, H_MAX = 0.002, 0.08
 POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between knots
 BIG = 10.0  # relaxes a masked-out collision constraint
 IPOPT_PRINT_LEVEL = 0  # 5 to watch the iterations
+MAX_ITERATIONS = 150  # a motion that needs more falls back (measured: good ones need < 100)
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,7 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     f = time + weight * smooth
     nlp = {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}
     options = {"expand": True, "print_time": False,
-               "ipopt": {"print_level": IPOPT_PRINT_LEVEL, "max_iter": 400, "tol": 1e-6,
+               "ipopt": {"print_level": IPOPT_PRINT_LEVEL, "max_iter": MAX_ITERATIONS, "tol": 1e-6,
                          "acceptable_tol": 1e-4, "acceptable_iter": 5,
                          "sb": "yes"}}
     solver = ca.nlpsol("motion", "ipopt", nlp, options)

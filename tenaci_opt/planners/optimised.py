@@ -21,6 +21,7 @@ from .base import PlanningProblem, register
 from .baseline_scaled import BaselineScaledPlanner
 
 CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
+TOUCHING = 1e-9  # m of penetration that is rounding: surfaces meant to touch
 
 
 def _box_slots(count: int) -> int:
@@ -128,8 +129,16 @@ class OptimisedPlanner:
                                 strict=True)])
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
+        ends = world.clearance(np.stack([q_seed[0], q_seed[-1]]), ctx.opening, ctx.attachment,
+                               ctx.allowed)
+        for i, stop in enumerate((motion.start, motion.end)):
+            if ends.distance[i] < -TOUCHING:  # no path can fix a stop that is in contact
+                return None, self._entry(
+                    waypoints, motion, "fallback",
+                    reason=f"the stop {waypoints[stop].name!r} itself is in contact "
+                           f"({ends.body[i]} with {ends.obj[i]}, {ends.distance[i] * 1000:.1f} mm)")
         warm, grown = None, 0.0
-        solve_seconds, last = 0.0, None
+        solve_seconds, last, clearance, closest = 0.0, None, 0.0, ""
         def solve(sphere_set, box_mask, floor, start):
             return solve_motion(arm, arm.limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
                                 a, j, sphere_set, boxes, box_mask, floor, s, start)
@@ -149,10 +158,12 @@ class OptimisedPlanner:
                                          reason=f"solver error: {exc}")
             last = solution
             if not solution.success:
+                after = (f" in round {round_index + 1}, after FCL found {closest} at "
+                         f"{clearance * 1000:.1f} mm" if round_index else "")
                 return None, self._entry(waypoints, motion, "fallback",
-                                         reason=f"IPOPT: {solution.status}",
+                                         reason=f"IPOPT: {solution.status}{after}",
                                          solve_s=round(solve_seconds, 4))
-            clearance = self._fcl_clearance(world, solution, ctx, motion, s.margin)
+            clearance, closest = self._fcl_clearance(world, solution, ctx, motion, s.margin)
             if clearance >= s.margin - 1e-6:  # rounding: a cube in its holder is 5.0 mm up
                 return solution, self._entry(
                     waypoints, motion, "optimised", duration=round(solution.duration, 4),
@@ -162,7 +173,7 @@ class OptimisedPlanner:
             grown += s.margin - clearance + 0.001
             warm = solution.x
         return None, self._entry(waypoints, motion, "fallback",
-                                 reason=f"clearance {clearance * 1000:.1f} mm after "
+                                 reason=f"clearance {clearance * 1000:.1f} mm ({closest}) after "
                                         f"{s.rounds} rounds (margin {s.margin * 1000:.0f} mm)",
                                  solve_s=round(solve_seconds, 4),
                                  duration=round(last.duration, 4) if last else None)
@@ -215,6 +226,7 @@ class OptimisedPlanner:
             if phase.kind in ("retreat", "approach"):
                 vertical |= (times >= start - 1e-9) & (times <= end + 1e-9)
             start, k = end, k + phase.intervals
-        distance = np.where(vertical & (result.distance > 0),
+        distance = np.where(vertical & (result.distance >= -1e-9),
                             np.maximum(result.distance, margin), result.distance)
-        return float(distance.min())
+        i = int(np.argmin(distance))
+        return float(distance[i]), f"{result.body[i]} to {result.obj[i]}"

@@ -14,6 +14,7 @@ from ..plan import Plan
 from ..scene import Scene
 from .events import replay
 
+ROUNDING = 1e-9  # m: surfaces placed exactly against each other (a gripper on the board)
 MAX_LISTED = 50  # contacts listed in the report, one per (stage, kind, body, object)
 
 
@@ -56,7 +57,7 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
             worlds[key] = CollisionWorld(arm, ctx.objects, robot=robot)
         world = worlds[key]
         result = world.clearance(stage.q, ctx.opening, ctx.attachment, ctx.allowed,
-                                 contact_below=margin)
+                                 contact_below=margin - ROUNDING)
         series.append(result.distance)
         i = int(np.argmin(result.distance))
         if result.distance[i] < worst["clearance_m"]:
