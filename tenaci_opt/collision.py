@@ -175,6 +175,7 @@ class CollisionWorld:
             gap = np.maximum(self._static_lo[None] - hi[:, None],
                              lo[:, None] - self._static_hi[None])
             bound = np.linalg.norm(np.maximum(gap, 0.0), axis=2)
+            bound[bound == 0.0] = -np.inf  # overlapping boxes: the solids may interpenetrate
             near = (bound < self.near) & active[None]
             samples, statics = np.nonzero(near)
             checks.extend(zip(bound[samples, statics], samples, [s_index] * samples.size, statics,
@@ -182,7 +183,7 @@ class CollisionWorld:
         checks.sort(key=lambda item: item[0])
         contacts = []
         for bound, k, s_index, st_index in checks:
-            if bound >= best[k] and bound > contact_below:
+            if bound >= best[k] and bound >= contact_below:
                 continue  # can neither beat this sample's best nor be a contact
             solid, static = solids[s_index], self.statics[st_index]
             solid.fcl_object.setTransform(_fcl_transform(poses[s_index][k]))
