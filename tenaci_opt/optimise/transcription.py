@@ -26,7 +26,7 @@ H_MIN, H_MAX = 0.002, 0.08
 POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between knots
 BIG = 10.0  # relaxes a masked-out collision constraint
 IPOPT_PRINT_LEVEL = 0  # 5 to watch the iterations
-MAX_ITERATIONS = 150  # a motion that needs more falls back (measured: good ones need < 100)
+MAX_ITERATIONS = 300  # a motion that needs more falls back (measured: most need < 150)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,137 @@
+"""The optimised planner: structure, gradients, a clean plan, a rescue, and the fallback."""
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tenaci_opt.optimise.motions import split_motions
+from tenaci_opt.optimise.solve import OptimiserSettings
+from tenaci_opt.optimise.transcription import _box_distance, _link5_expr, _tcp_expr
+from tenaci_opt.planners import PlanningProblem
+from tenaci_opt.planners.optimised import OptimisedPlanner
+from tenaci_opt.program.tasks import build_program, task_scene
+from tenaci_opt.robot_geometry import body_frames
+from tenaci_opt.verify import verify_plan
+from tenaci_opt.waypoint import Role
+
+from .conftest import REPO
+from .test_verify import contacts, dragged, dragging_task, plan_of, task
+
+TASK_2A = REPO / "tasks" / "2a-demo-day.toml"
+
+
+def test_motions_split_at_stops_with_vertical_legs_at_grasps(planned):
+    waypoints = list(planned(TASK_2A).program.waypoints)
+    motions = split_motions(waypoints)
+    stops = [i for i, w in enumerate(waypoints) if w.role is Role.STOP]
+    assert [m.end for m in motions] == stops[1:] + [len(waypoints) - 1]
+    first, second = motions[0], motions[1]
+    assert [p.kind for p in first.phases] == ["free", "approach"]  # home -> grip
+    assert [p.kind for p in second.phases] == ["retreat", "free", "approach"]  # grip -> place
+    np.testing.assert_allclose(second.phases[0].end_pose - second.phases[0].start_pose,
+                               [0, 0, 0.03, 0])
+
+
+def test_drawing_motions_follow_segments(planned):
+    waypoints = list(planned(REPO / "tasks" / "3-demo-day.toml").program.waypoints)
+    drawing = [m for m in split_motions(waypoints) if m.phases[0].kind == "segment"]
+    assert len(drawing) == 1
+    phases = drawing[0].phases
+    for a, b in zip(phases, phases[1:], strict=False):
+        np.testing.assert_array_equal(a.end_pose, b.start_pose)
+
+
+def jacobian_check(function, point, step=1e-6):
+    x = ca.SX.sym("x", point.size)
+    jac = ca.Function("j", [x], [ca.jacobian(function(x), x)])(point)
+    numeric = np.column_stack([
+        (np.array(function(point + step * e)) - np.array(function(point - step * e))).ravel()
+        / (2 * step) for e in np.eye(point.size)])
+    np.testing.assert_allclose(np.array(jac), numeric, atol=1e-6)
+
+
+def test_constraint_gradients_match_finite_differences(arm):
+    rng = np.random.default_rng(4)
+    centre, half, yaw = np.array([0.1, 0.15, 0.01]), np.array([0.02, 0.015, 0.01]), 0.7
+    for _ in range(5):
+        q = rng.uniform(np.array(arm.limits.lower) * 0.7, np.array(arm.limits.upper) * 0.7)
+        jacobian_check(lambda v: _tcp_expr(arm, v), q)
+        sphere = np.array([0.14, 0.02, 0.0])
+
+        def clearance(v, sphere=sphere):
+            frame = _link5_expr(arm, v)
+            point = ca.mtimes(frame[:3, :3], ca.DM(sphere)) + frame[:3, 3]
+            return _box_distance(point, ca.DM(centre), ca.DM(half), yaw)
+
+        jacobian_check(clearance, q)
+    # the box distance is the true distance outside the box
+    point = np.array([0.2, 0.3, 0.05])
+    d = float(_box_distance(ca.DM(point), ca.DM(centre), ca.DM(half), 0.0))
+    assert d == pytest.approx(np.linalg.norm(np.maximum(np.abs(point - centre) - half, 0)),
+                              abs=1e-4)
+    # and the symbolic link5 frame is the collision geometry's link5 frame
+    q_sym = ca.SX.sym("q", 4)
+    link5 = ca.Function("link5", [q_sym], [_link5_expr(arm, q_sym)])
+    q = np.array([0.3, -0.2, 0.5, 0.4])
+    np.testing.assert_allclose(np.array(link5(q)), body_frames(arm, q, 0.0).frames["link5"],
+                               atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def optimised_2a(planned):
+    return planned(TASK_2A, "optimised")
+
+
+def test_optimised_plan_of_2a_verifies_clean_and_fast(optimised_2a, planned, arm):
+    plan = optimised_2a.plan
+    report = plan.settings["optimiser"]
+    assert report["fallbacks"] == 0, report["motions"]
+    v = plan.verification
+    assert v.passed, v.summary
+    for name in ("velocity", "acceleration", "jerk"):  # on the set-points and resampled
+        assert v.details["limits"][name]["ratio_dense"] <= 1 + 1e-9
+    for motion in report["motions"]:
+        assert motion["min_clearance_m"] >= 0.005 - 1e-9
+    scaled = planned(TASK_2A, "baseline-scaled").plan
+    assert plan.duration < 0.6 * scaled.duration
+
+
+def test_stops_are_reached_exactly(optimised_2a, arm):
+    plan = optimised_2a.plan
+    for stage in plan.stages:
+        target = plan.waypoints[stage.waypoint]
+        if target.role is not Role.STOP:
+            continue
+        reached = arm.pose(stage.q[-1])
+        assert np.linalg.norm(reached[:3] - target.pose[:3]) < 1e-4
+        assert abs(reached[3] - target.pitch) < 1e-3
+
+
+def test_the_optimiser_clears_what_the_baseline_drags_through(tmp_path, arm):
+    t = dragging_task(tmp_path)
+    program = build_program(t, arm)
+    scene = task_scene(t)
+    waypoints = dragged(program)  # cube 1 carried across cube 2 at grip height (vias)
+    baseline = verify_plan(plan_of(arm, waypoints), arm, scene)
+    assert ("carried cube 1", "cube 2") in contacts(baseline)
+    optimised = OptimisedPlanner().plan(PlanningProblem(arm, tuple(waypoints), scene=scene))
+    v = verify_plan(optimised, arm, scene)
+    assert optimised.settings["optimiser"]["fallbacks"] == 0
+    assert not contacts(v), contacts(v)
+
+
+def test_a_failed_solve_falls_back_and_says_so(tmp_path, arm):
+    t = task(tmp_path, 'kind = "move"\n[[cubes]]\nstart = [0.1, 0.15]\nfinish = [-0.1, 0.15]\n')
+    program = build_program(t, arm)
+    scene = task_scene(t)
+    impossible = OptimisedPlanner(replace(OptimiserSettings(), margin=0.3))  # 30 cm clearance
+    plan = impossible.plan(PlanningProblem(arm, program.waypoints, scene=scene))
+    report = plan.settings["optimiser"]
+    assert report["fallbacks"] == len(report["motions"]) > 0
+    assert all(m["reason"] for m in report["motions"])
+    reference = plan_of(arm, program.waypoints, planner="baseline-scaled")
+    assert len(plan.stages) == len(reference.stages)
+    for a, b in zip(plan.stages, reference.stages, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
