@@ -107,9 +107,10 @@ def cmd_show(args) -> int:
 
     path = Path(args.plan)
     plan = load_plan(path)
+    other = load_plan(args.compare) if args.compare else None
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
     scene = scene_of_plan(plan, path, args.task)
-    print(f"wrote {show_plan(plan, arm, scene, args.out, max_frames=args.frames)}")
+    print(f"wrote {show_plan(plan, arm, scene, args.out, max_frames=args.frames, other=other)}")
     return 0
 
 
@@ -162,6 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     show = sub.add_parser("show", help="draw a plan: scene, arm, tool path, clearance")
     show.add_argument("plan")
+    show.add_argument("compare", nargs="?", help="a second plan of the same task, drawn beside")
     show.add_argument("--out", default="plan.png", help=".png for a still, .gif/.mp4 animated")
     show.add_argument("--task", help="task file, if not the one the plan names")
     show.add_argument("--robot", help="robot file; default: the plan's limits")

@@ -51,55 +51,77 @@ def _timeline(plan: Plan):
     return np.concatenate(times), np.concatenate(stages)
 
 
-def _base_figure(plan: Plan, arm: Arm, scene: Scene, draw_objects: bool = True):
-    report, series = clearance_with_series(plan, arm, scene, continuous=False)
-    times, stage_of = _timeline(plan)
-    q = np.concatenate([s.q for s in plan.stages])
-    tcp = arm.fk(q)[:, :3, 3]
-    clearance = np.concatenate(series.distances)
-    fig = plt.figure(figsize=(13, 6))
-    ax = new_3d_axes(fig, 121, limits=LIMITS)
-    ax.view_init(elev=28, azim=-60)
-    if draw_objects:
+def _draw_path(ax, plan: Plan, arm: Arm, scene: Scene | None) -> np.ndarray:
+    """The scene (if given) and the TCP path coloured by stage; returns the joint samples."""
+    if scene is not None:
         for obj in scene.objects:
             _draw_object(ax, obj)
+    _, stage_of = _timeline(plan)
+    q = np.concatenate([s.q for s in plan.stages])
+    tcp = arm.fk(q)[:, :3, 3]
     colours = plt.cm.viridis(np.linspace(0, 1, len(plan.stages)))
     for k in range(len(plan.stages)):
-        mine = stage_of == k
-        ax.plot(*tcp[mine].T, ".-", ms=2, lw=0.8, color=colours[k])
+        ax.plot(*tcp[stage_of == k].T, ".-", ms=2, lw=0.8, color=colours[k])
     verdict = "PASSED" if plan.verification.passed else "FAILED"
     ax.set_title(f"{plan.planner}: {plan.duration:.2f} s, verification {verdict}")
-    fig.subplots_adjust(wspace=0.35)
-    graph = fig.add_subplot(122)
-    graph.plot(times, clearance * 1000, lw=1.2, color="tab:blue", label="clearance (set-points)")
-    graph.axhline(0, color="tab:red", lw=1)
+    return q
+
+
+def _draw_clearance(graph, plan: Plan, arm: Arm, scene: Scene, colour: str) -> np.ndarray:
+    _, series = clearance_with_series(plan, arm, scene, continuous=False)
+    times, _ = _timeline(plan)
+    clearance = np.concatenate(series.distances)
+    graph.plot(times, clearance * 1000, lw=1.2, color=colour, label=f"{plan.planner}")
     graph.fill_between(times, clearance * 1000, 0, where=clearance < 0, color="tab:red",
-                       alpha=0.3, label="contact")
+                       alpha=0.3)
+    return times
+
+
+def _base_figure(plans: list[Plan], arm: Arm, scene: Scene, draw_objects: bool = True):
+    """One 3D panel per plan and a shared clearance-over-time graph."""
+    fig = plt.figure(figsize=(6.5 * (len(plans) + 1), 6))
+    axes, samples, times = [], [], []
+    for i, plan in enumerate(plans):
+        ax = new_3d_axes(fig, 100 + 10 * (len(plans) + 1) + i + 1, limits=LIMITS)
+        ax.view_init(elev=28, azim=-60)
+        samples.append(_draw_path(ax, plan, arm, scene if draw_objects else None))
+        axes.append(ax)
+    fig.subplots_adjust(wspace=0.35)
+    graph = fig.add_subplot(1, len(plans) + 1, len(plans) + 1)
+    for plan, colour in zip(plans, ("tab:blue", "tab:green"), strict=False):
+        times.append(_draw_clearance(graph, plan, arm, scene, colour))
+    graph.axhline(0, color="tab:red", lw=1)
     graph.set_xlabel("time (s), stages back to back")
-    graph.set_ylabel("clearance (mm, capped at 30)")
+    graph.set_ylabel("clearance (mm, capped at 30; red: contact)")
     graph.set_title("closest approach of the arm, fingers and carried object")
     graph.legend(loc="lower right", fontsize=8)
     graph.grid(alpha=0.3)
-    return fig, ax, graph, q, times, report
+    return fig, axes, graph, samples, times
 
 
 def show_plan(plan: Plan, arm: Arm, scene: Scene, out: str | Path,
-              max_frames: int = 300) -> Path:
+              max_frames: int = 300, other: Plan | None = None) -> Path:
+    """A PNG of the plan (beside `other`, if given, for comparison), or an animation."""
     out = Path(out)
     if out.suffix.lower() in (".gif", ".mp4"):
+        if other is not None:
+            raise OutputError(f"{out}: two plans are compared in a still; use .png")
         return animate_plan(plan, arm, scene, out, max_frames=max_frames)
     if out.suffix.lower() != ".png":
         raise OutputError(f"{out}: unknown picture format {out.suffix!r}; allowed: .png, .gif, "
                           ".mp4")
-    fig, ax, _, q, _, _ = _base_figure(plan, arm, scene)
-    ArmDrawing(ax, arm).update(q[0])
+    plans = [plan] if other is None else [plan, other]
+    fig, axes, _, samples, _ = _base_figure(plans, arm, scene)
+    for ax, q in zip(axes, samples, strict=True):
+        ArmDrawing(ax, arm).update(q[0])
     return save_figure(fig, out)
 
 
 def animate_plan(plan: Plan, arm: Arm, scene: Scene, out: Path, fps: int = 20,
                  max_frames: int = 400) -> Path:
     animation_writer(out, fps)  # refuse a bad format before any work
-    fig, ax, graph, q, times, _ = _base_figure(plan, arm, scene, draw_objects=False)
+    fig, axes, graph, samples, times = _base_figure([plan], arm, scene, draw_objects=False)
+    ax, q, times = axes[0], samples[0], times[0]
     contexts, _ = replay(plan, arm, scene)
     from .robot_geometry import body_frames
 
