@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -172,24 +173,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _positive(text: str) -> float:
+def _number(text: str, allow_zero: bool) -> float:
+    """A finite command-line number, > 0 (or >= 0 with allow_zero)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    low_ok = value >= 0 if allow_zero else value > 0
+    if not (low_ok and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be a number {'>= 0' if allow_zero else 'above 0'}")
     return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, allow_zero=False)
 
 
 def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a number >= 0")
-    return value
+    return _number(text, allow_zero=True)
 
 
 def main(argv: list[str] | None = None) -> int:

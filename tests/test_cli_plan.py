@@ -124,4 +124,14 @@ def test_verify_rejects_foreign_files(tmp_path, capsys):
 def test_bad_numbers_on_the_command_line(capsys):
     with pytest.raises(SystemExit) as info:
         main(["plan", TASK_2A, "--period", "-1"])
-    assert info.value.code == 2 and "must be a positive number" in capsys.readouterr().err
+    assert info.value.code == 2 and "must be a number above 0" in capsys.readouterr().err
+
+
+def test_show_compares_two_plans(tmp_path, capsys):
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    run(capsys, "plan", TASK_2A, "--out", str(first))
+    run(capsys, "plan", TASK_2A, "--planner", "baseline-scaled", "--out", str(second))
+    code, _, _ = run(capsys, "show", str(first), str(second), "--out", str(tmp_path / "c.png"))
+    assert code == 0 and Image.open(tmp_path / "c.png").width > 1500
+    code, _, err = run(capsys, "show", str(first), str(second), "--out", str(tmp_path / "c.gif"))
+    assert code == 2 and "use .png" in err
