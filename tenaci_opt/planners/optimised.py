@@ -123,7 +123,7 @@ class OptimisedPlanner:
         boxes = boxes.padded(_box_slots(len(boxes.owners)))
         touchable = {obj for body, obj in ctx.allowed if body in GRIPPER_BODIES}
         mask = self._mask(motion, boxes, touchable)
-        floor_mask = self._floor_mask(motion, spheres, ctx.attachment)
+        floor_mask = self._floor_mask(motion, spheres, ctx.attachment, "floor" in touchable)
         h = np.concatenate([np.full(p.intervals, v) for p, v in
                             zip(motion.phases, seed_durations(motion, q_seed, total),
                                 strict=True)])
@@ -193,12 +193,13 @@ class OptimisedPlanner:
         return np.array(rows)
 
     @staticmethod
-    def _floor_mask(motion: Motion, spheres, attachment) -> np.ndarray:
+    def _floor_mask(motion: Motion, spheres, attachment, floor_touchable: bool) -> np.ndarray:
         """(knots, spheres): 1 where a sphere must clear the floor by the margin. A carried
-        object rests near the floor at its grasp and release (vertical legs), and a pen
-        writes on the paper (all the way)."""
+        object rests near the floor at its grasp and release (vertical legs), and so do the
+        fingers where the grasped object lies on the board itself; a pen writes on the
+        paper (all the way)."""
         free = np.ones(len(spheres.radii))
-        relaxed = np.where(spheres.carried, 0.0, 1.0)
+        relaxed = np.where(spheres.carried | (spheres.fingers & floor_touchable), 0.0, 1.0)
         pen = attachment is not None and attachment.obj.kind == "pen"
         rows = []
         for phase in motion.phases:
@@ -217,7 +218,11 @@ class OptimisedPlanner:
         margin is forgiven)."""
         times = np.append(np.arange(0.0, solution.duration, CHECK_STEP), solution.duration)
         q = solution.sample(times)
-        result = world.clearance(q, ctx.opening, ctx.attachment, ctx.allowed)
+        allowed = ctx.allowed
+        if ctx.attachment is not None and ctx.attachment.obj.kind == "pen":
+            # the pen writes on the paper: the verification checks that it never goes in
+            allowed = allowed | {(ctx.attachment.body, "floor")}
+        result = world.clearance(q, ctx.opening, ctx.attachment, allowed)
         vertical = np.zeros(times.size, dtype=bool)
         start = 0.0
         k = 0
