@@ -164,9 +164,9 @@ def fk_sweep_configurations(arm: Arm, steps: int = 15) -> np.ndarray:
     return np.concatenate(sequence)
 
 
-def animate_fk_sweep(arm: Arm, path: str | Path, fps: int = 15) -> Path:
+def animate_fk_sweep(arm: Arm, path: str | Path, fps: int = 15, steps: int = 15) -> Path:
     """FK sweep: each joint in turn, with the frames of every link drawn."""
-    configurations = fk_sweep_configurations(arm)
+    configurations = fk_sweep_configurations(arm, steps)
     fig = plt.figure(figsize=(6, 6))
     ax = new_3d_axes(fig)
     ax.view_init(elev=25, azim=-50)

@@ -43,3 +43,9 @@ def test_fk_sweep_moves_one_joint_at_a_time(arm):
 def test_unknown_animation_format(arm, tmp_path):
     with pytest.raises(OutputError, match="allowed: .gif, .mp4"):
         plotting.animate_fk_sweep(arm, tmp_path / "sweep.avi")
+
+
+def test_fk_sweep_animation(arm, tmp_path):
+    gif = plotting.animate_fk_sweep(arm, tmp_path / "sweep.gif", steps=2)
+    with Image.open(gif) as anim:
+        assert anim.n_frames == 4 * 2 * 2  # four joints, out and back
