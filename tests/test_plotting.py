@@ -46,6 +46,9 @@ def test_unknown_animation_format(arm, tmp_path):
 
 
 def test_fk_sweep_animation(arm, tmp_path):
-    gif = plotting.animate_fk_sweep(arm, tmp_path / "sweep.gif", steps=2)
+    gif = plotting.animate_fk_sweep(arm, tmp_path / "sweep.gif", steps=3)
+    configurations = plotting.fk_sweep_configurations(arm, steps=3)
+    # the GIF writer merges identical consecutive frames (each joint's turn-around point)
+    distinct = 1 + int(np.any(np.diff(configurations, axis=0) != 0, axis=1).sum())
     with Image.open(gif) as anim:
-        assert anim.n_frames == 4 * 2 * 2  # four joints, out and back
+        assert anim.n_frames == distinct
