@@ -9,7 +9,7 @@ cube's red face is named relative to the base: front (away), back (towards), up,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -114,8 +114,6 @@ class Scene:
     objects: tuple[SceneObject, ...] = ()
     sheet: Sheet | None = None
     auto_holders: bool = True
-    pen_tip_offset: float = 0.078
-    surfaces: dict = field(default_factory=dict)
 
     def object(self, name: str) -> SceneObject:
         for obj in self.objects:
@@ -307,7 +305,6 @@ def load_scene(path: str | Path) -> Scene:
     if (sheet_table := root.table("sheet")) is not None:
         sheet_table.only("x", "y")
         sheet = Sheet(_range(sheet_table, "x", None), _range(sheet_table, "y", None))
-    tip_offset = 0.078
     if (pen := root.table("pen")) is not None:
         pen.only("position", "grip_z", "tip_offset")
         x, y = pen.vector("position", 2, required=True)
@@ -339,7 +336,6 @@ def load_scene(path: str | Path) -> Scene:
         objects=tuple(objects),
         sheet=sheet,
         auto_holders=root.boolean("auto_holders", True),
-        pen_tip_offset=tip_offset,
     )
     validate_layout(scene, blame)
     return scene

@@ -41,7 +41,7 @@ class OptimisedPlanner:
         arm, waypoints, s = problem.arm, list(problem.waypoints), self.settings
         fallback_plan = BaselineScaledPlanner().plan(problem)
         motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
-        stop_q = self._stop_configurations(waypoints, motions)
+        stop_q = self._stop_configurations(arm, waypoints, motions)
         seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
         # The world at each motion (what is carried, what may be touched) from a plan of the
         # seeds: the gripper acts only at stops, which the seeds reach exactly.
@@ -84,23 +84,13 @@ class OptimisedPlanner:
     # -- pieces -------------------------------------------------------------------------
 
     @staticmethod
-    def _stop_configurations(waypoints, motions: list[Motion]) -> dict[int, np.ndarray]:
-        """Each stop's configuration: the reference's first valid branch (exact pose), so a
-        fallback motion joins its neighbours."""
-        from ..arm import Arm  # noqa: F401
-
-        out = {}
-        for m in motions:
-            for index in (m.start, m.end):
-                if index not in out:
-                    out[index] = None
-        return out
+    def _stop_configurations(arm, waypoints, motions: list[Motion]) -> dict[int, np.ndarray]:
+        """Each stop's configuration: the reference's first valid branch (the exact pose), so
+        a fallback motion joins its neighbours."""
+        stops = sorted({i for m in motions for i in (m.start, m.end)})
+        return {i: arm.ik_one(waypoints[i].pose, name=waypoints[i].name) for i in stops}
 
     def _seed(self, arm, motion: Motion, waypoints, stop_q, fallback_plan):
-        for index in (motion.start, motion.end):
-            if stop_q[index] is None:
-                w = waypoints[index]
-                stop_q[index] = arm.ik_one(w.pose, name=w.name)
         q = seed_path(arm, motion, waypoints, stop_q[motion.start], stop_q[motion.end])
         total = sum(st.duration for st in fallback_plan.stages
                     if motion.start < st.waypoint <= motion.end)

@@ -21,6 +21,7 @@ from .cube_actions import MoveCube, RotateCube, Site, avoidance_bounces
 from .draw_actions import DrawStrokes, PickPen
 from .faces import rotations_between
 from .params import BaselineParams
+from .strokes import stroke_points
 from .task_file import Task, TaskFileError
 from .world import WorldState
 
@@ -98,8 +99,6 @@ def build_program(task: Task, arm: Arm, params: BaselineParams | None = None) ->
     elif task.kind == "draw":
         if scene.sheet is not None:
             for k, stroke in enumerate(task.strokes):
-                from .strokes import stroke_points
-
                 outside = ~scene.sheet.contains(stroke_points(stroke, params.arc_step))
                 if outside.any():
                     raise TaskFileError(task.path, f"strokes[{k}]",
@@ -115,7 +114,7 @@ def build_program(task: Task, arm: Arm, params: BaselineParams | None = None) ->
         try:
             produced, world = action.plan(ctx, world)
         except UnreachableError:
-            raise
+            raise  # names the waypoint or cube already
         except TenaciError as exc:
             raise TaskFileError(task.path, None, str(exc)) from None
         waypoints.extend(produced)

@@ -12,7 +12,7 @@ from ..shapes import transform
 from ..waypoint import Role
 from .action import ProgramContext, pose
 from .params import DOWN
-from .world import WorldState
+from .world import WorldState, support_height
 
 APPROACH_RISE = 0.04  # above the grip height, for the vertical approach and retreat
 
@@ -51,12 +51,9 @@ class PlaceObject:
 
     def plan(self, ctx: ProgramContext, world: WorldState):
         obj = world.get(self.name)
-        support = world.support_top(self.x, self.y, ignore=self.name)
-        for other in world.objects.values():  # props put down on a plate or a board
-            if other.name != self.name and other.kind == "prop":
-                lo, hi = other.aabb()
-                if lo[0] <= self.x <= hi[0] and lo[1] <= self.y <= hi[1]:
-                    support = max(support, float(hi[2]))
+        others = [o for o in world.objects.values() if o.name != self.name]
+        support = support_height(others, self.x, self.y, world.scene.holder.floor,
+                                 world.scene.holder.inner)
         grip_z = support + obj.grip_height
         W, R = ctx.waypoint, ctx.reachable
         waypoints = [
