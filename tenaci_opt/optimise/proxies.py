@@ -112,3 +112,41 @@ def near_boxes(boxes: Boxes, points: np.ndarray, reach: float) -> Boxes:
     keep = np.flatnonzero((np.linalg.norm(outside, axis=2) == 0).any(axis=0))
     return Boxes(boxes.centres[keep], boxes.halves[keep], boxes.yaws[keep],
                  tuple(boxes.owners[i] for i in keep))
+
+
+def box_distance(points: np.ndarray, boxes: Boxes) -> np.ndarray:
+    """(n, m) signed distance from points (n, 3) to each of the m oriented boxes."""
+    c, s = np.cos(boxes.yaws), np.sin(boxes.yaws)
+    d = points[:, None, :] - boxes.centres[None]
+    local = np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], d[..., 2]],
+                     axis=-1)
+    excess = np.abs(local) - boxes.halves[None]
+    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
+    return outside + np.minimum(excess.max(axis=-1), 0.0)
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """The sphere-box pairs that get a clearance constraint, and their per-knot mask."""
+
+    sphere: np.ndarray  # (p,) sphere index
+    box: np.ndarray  # (p,) box index
+    mask: np.ndarray  # (knots, p)
+
+
+def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.ndarray,
+               reach: float, slots_of: int = 8) -> Pairs:
+    """Pairs whose clearance along the path (sphere centres `points` (knots, spheres, 3)) comes
+    within `reach` where the box counts; padded with masked-out pairs to a multiple of
+    `slots_of` so that NLP structures repeat."""
+    knots, count = points.shape[0], len(spheres.radii)
+    distance = box_distance(points.reshape(-1, 3), boxes).reshape(knots, count, -1)
+    gap = distance - spheres.radii[None, :, None]
+    gap = np.where(box_mask[:, None, :] > 0, gap, np.inf)
+    sphere, box = np.nonzero(gap.min(axis=0) < reach)
+    slots = max(slots_of, int(np.ceil(max(len(sphere), 1) / slots_of)) * slots_of)
+    mask = np.zeros((knots, slots))
+    mask[:, :len(sphere)] = box_mask[:, box]
+    pad = slots - len(sphere)
+    return Pairs(np.concatenate([sphere, np.zeros(pad, dtype=int)]),
+                 np.concatenate([box, np.zeros(pad, dtype=int)]), mask)

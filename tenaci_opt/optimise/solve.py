@@ -10,7 +10,7 @@ import numpy as np
 from ..arm import Arm
 from ..limits import JointLimits
 from .motions import Motion
-from .proxies import Boxes, Spheres
+from .proxies import Boxes, Pairs, Spheres
 from .transcription import H_MAX, H_MIN, POSITION_INSET, Structure, build_nlp
 
 
@@ -27,6 +27,7 @@ class OptimiserSettings:
     vertical_intervals: int = 4
     rounds: int = 3  # solve, check with FCL, grow the spheres, solve again
     box_reach: float = 0.08  # boxes farther than this from the seed's spheres are left out
+    pair_reach: float = 0.03  # sphere-box pairs that stay farther apart get no constraint
     sample_period: float = 0.01  # s between set-points: the executor's period (ROBOTIS: 10 ms)
     # Kept in hand below the Arm's bounds: the verification's cubic-spline resample of
     # jerk-limited set-points overshoots acceleration by ~2% and jerk by ~15% (measured).
@@ -59,16 +60,16 @@ class MotionSolution:
                 + self.jerk[k] * tau**3 / 6)
 
 
-def structure_of(motion: Motion, spheres: Spheres, boxes: Boxes) -> Structure:
+def structure_of(motion: Motion, spheres: Spheres, pairs: Pairs) -> Structure:
     return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
-                     len(spheres.radii), len(boxes.owners))
+                     len(spheres.radii), len(pairs.sphere))
 
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
-                 spheres: Spheres, boxes: Boxes, mask: np.ndarray, floor_mask: np.ndarray,
+                 spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_mask: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
-    structure = structure_of(motion, spheres, boxes)
+    structure = structure_of(motion, spheres, pairs)
     nlp = build_nlp(arm, structure)
     n_knots, n_int, n_phase = structure.knots, structure.intervals, len(motion.phases)
     # Inside the limits by the inset, unless a stop itself is closer to them (the reference's
@@ -108,8 +109,9 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                                for p in motion.phases])
     p = np.concatenate([
         anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
-        boxes.centres.T.ravel(order), boxes.halves.T.ravel(order), boxes.yaws,
-        mask.ravel(order), floor_mask.ravel(order),
+        spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
+        boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
+        boxes.yaws[pairs.box], pairs.mask.ravel(order), floor_mask.ravel(order),
         [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
         [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
          settings.vertical_pitch],

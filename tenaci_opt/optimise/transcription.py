@@ -35,7 +35,7 @@ class Structure:
 
     phases: tuple[tuple[str, int], ...]  # (kind, intervals)
     spheres: int
-    boxes: int
+    pairs: int  # sphere-box pairs with a clearance constraint (the near ones)
 
     @property
     def intervals(self) -> int:
@@ -84,7 +84,7 @@ def _box_distance(p, centre, half, yaw):
 @lru_cache(maxsize=64)
 def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     n_knots, n_int, n_phase = structure.knots, structure.intervals, len(structure.phases)
-    S, B = structure.spheres, structure.boxes
+    S, P = structure.spheres, structure.pairs
     Q = ca.SX.sym("Q", 4, n_knots)
     V = ca.SX.sym("V", 4, n_knots)
     A = ca.SX.sym("A", 4, n_knots)
@@ -95,10 +95,13 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     anchors = ca.SX.sym("anchors", 8, n_phase)  # start pose, end pose per phase
     centres = ca.SX.sym("centres", 3, S)
     radii = ca.SX.sym("radii", S)
-    box_c = ca.SX.sym("box_c", 3, B)
-    box_h = ca.SX.sym("box_h", 3, B)
-    box_yaw = ca.SX.sym("box_yaw", B)
-    mask = ca.SX.sym("mask", n_knots, B)  # 1: the box counts at this knot
+    # one slot per sphere-box pair: the sphere (link5 frame) and the box (world)
+    pair_centre = ca.SX.sym("pair_centre", 3, P)
+    pair_radius = ca.SX.sym("pair_radius", P)
+    box_c = ca.SX.sym("box_c", 3, P)
+    box_h = ca.SX.sym("box_h", 3, P)
+    box_yaw = ca.SX.sym("box_yaw", P)
+    mask = ca.SX.sym("mask", n_knots, P)  # 1: the pair counts at this knot
     floor_mask = ca.SX.sym("floor_mask", n_knots, S)  # 1: the sphere must clear the floor
     limits = ca.SX.sym("limits", 3)  # velocity, acceleration, jerk (the tightest joint's)
     v_max = ca.SX.sym("v_max", 4)
@@ -107,9 +110,9 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
     # vertical-leg pitch
     rise = ca.SX.sym("rise")
     weight = ca.SX.sym("weight")
-    p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(box_c), ca.vec(box_h),
-                   box_yaw, ca.vec(mask), ca.vec(floor_mask), limits, v_max, margin, tolerance,
-                   rise, weight)
+    p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
+                   ca.vec(box_c), ca.vec(box_h), box_yaw, ca.vec(mask), ca.vec(floor_mask),
+                   limits, v_max, margin, tolerance, rise, weight)
 
     g, lbg, ubg = [], [], []
 
@@ -170,15 +173,15 @@ def build_nlp(arm: Arm, structure: Structure) -> MotionNLP:
             add(tcp_fun(Q[:, knot])[2] - end[2] - rise, 0, ca.inf)
         knot += n
 
-    # clearance at every knot: spheres to boxes (masked) and to the floor
+    # clearance at every knot: every sphere to the floor, and the near sphere-box pairs
     for k in range(n_knots):
         frame = link5_fun(Q[:, k])
         world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, S)
         add(world[2, :].T - radii - margin + (1 - floor_mask[k, :].T) * BIG, 0, ca.inf)
-        for b in range(B):
-            for s_index in range(S):
-                d = _box_distance(world[:, s_index], box_c[:, b], box_h[:, b], box_yaw[b])
-                add(d - radii[s_index] - margin + (1 - mask[k, b]) * BIG, 0, ca.inf)
+        pair_world = ca.mtimes(frame[:3, :3], pair_centre) + ca.repmat(frame[:3, 3], 1, P)
+        for slot in range(P):
+            d = _box_distance(pair_world[:, slot], box_c[:, slot], box_h[:, slot], box_yaw[slot])
+            add(d - pair_radius[slot] - margin + (1 - mask[k, slot]) * BIG, 0, ca.inf)
 
     f = time + weight * smooth
     nlp = {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}

@@ -11,7 +11,7 @@ from ..collision import CollisionWorld
 from ..errors import InvalidInputError, UnreachableError
 from ..interpolation import sample_times
 from ..optimise.motions import Motion, split_motions
-from ..optimise.proxies import Boxes, gripper_spheres, near_boxes, scene_boxes
+from ..optimise.proxies import Boxes, gripper_spheres, near_boxes, near_pairs, scene_boxes
 from ..optimise.seed import seed_derivatives, seed_durations, seed_path
 from ..optimise.solve import MotionSolution, OptimiserSettings, solve_motion
 from ..plan import Plan, Stage
@@ -105,10 +105,13 @@ class OptimisedPlanner:
         s = self.settings
         waypoints = problem.waypoints
         spheres = gripper_spheres(ctx.opening, ctx.attachment)
-        frames = body_frames(arm, q_seed, ctx.opening).frames["link5"]
-        seed_points = ((frames[:, :3, :3] @ spheres.centres.T).transpose(0, 2, 1)
-                       + frames[:, None, :3, 3])
-        boxes = near_boxes(scene_boxes(list(ctx.objects)), seed_points.reshape(-1, 3),
+
+        def sphere_points(q):  # (knots, spheres, 3) world centres along a joint path
+            frames = body_frames(arm, q, ctx.opening).frames["link5"]
+            return ((frames[:, :3, :3] @ spheres.centres.T).transpose(0, 2, 1)
+                    + frames[:, None, :3, 3])
+
+        boxes = near_boxes(scene_boxes(list(ctx.objects)), sphere_points(q_seed).reshape(-1, 3),
                            s.box_reach)
         boxes = boxes.padded(_box_slots(len(boxes.owners)))
         touchable = {obj for body, obj in ctx.allowed if body in GRIPPER_BODIES}
@@ -129,19 +132,23 @@ class OptimisedPlanner:
                            f"({ends.body[i]} with {ends.obj[i]}, {ends.distance[i] * 1000:.1f} mm)")
         warm, grown = None, 0.0
         solve_seconds, last, clearance, closest = 0.0, None, 0.0, ""
-        def solve(sphere_set, box_mask, floor, start):
+        def solve(sphere_set, box_mask, floor, start, path):
+            # constraints only for the sphere-box pairs that come near along the path
+            pairs = near_pairs(sphere_set, boxes, sphere_points(path), box_mask, s.pair_reach)
             return solve_motion(arm, arm.limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
-                                a, j, sphere_set, boxes, box_mask, floor, s, start)
+                                a, j, sphere_set, boxes, pairs, floor, s, start)
 
+        path = q_seed
         for round_index in range(s.rounds):
             try:
-                solution = solve(spheres.grown(grown), mask, floor_mask, warm)
+                solution = solve(spheres.grown(grown), mask, floor_mask, warm, path)
                 solve_seconds += solution.solve_seconds
                 if not solution.success and warm is None:
                     # From the seed IPOPT can get lost between the clearance constraints;
                     # the same motion without them is easy, and a good start for them.
-                    free = solve(spheres, mask * 0, floor_mask * 0, None)
-                    solution = solve(spheres.grown(grown), mask, floor_mask, free.x)
+                    free = solve(spheres, mask * 0, floor_mask * 0, None, path)
+                    solution = solve(spheres.grown(grown), mask, floor_mask, free.x,
+                                     free.knots_q)
                     solve_seconds += free.solve_seconds + solution.solve_seconds
             except (RuntimeError, UnreachableError) as exc:
                 return None, self._entry(waypoints, motion, "fallback",
@@ -161,7 +168,7 @@ class OptimisedPlanner:
                     rounds=round_index + 1, min_clearance_m=round(clearance, 5),
                     sphere_growth_m=round(grown, 4))
             grown += s.margin - clearance + 0.001
-            warm = solution.x
+            warm, path = solution.x, solution.knots_q
         return None, self._entry(waypoints, motion, "fallback",
                                  reason=f"clearance {clearance * 1000:.1f} mm ({closest}) after "
                                         f"{s.rounds} rounds (margin {s.margin * 1000:.0f} mm)",
