@@ -7,7 +7,8 @@ by s (so a uniform time scale can be solved for in closed form):
   the first and after the last (every stage starts and ends at rest: the executor waits for
   the gripper between stages). A trajectory that leaves rest at speed shows up here.
 - dense: the cubic spline through the set-points, clamped to rest at the stage's ends,
-  sampled `dense_factor` times per set-point interval (limits between samples).
+  sampled `dense_factor` times per set-point interval (limits between samples). Its jerk is
+  piecewise constant and rings at jerk switches, so verification only reports it.
 """
 
 from __future__ import annotations

@@ -54,3 +54,28 @@ def test_reference_times_break_the_servo_limits(planned, path):
     limits = planned(path, "baseline").plan.verification.details["limits"]
     assert limits["velocity"]["ratio"] > 1.0
     assert not planned(path, "baseline").plan.verification.passed
+
+
+@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+def test_task_file_plans_with_the_optimiser(planned, path, arm):
+    """Every task file gets an optimised plan; each motion is optimised within every limit
+    and clear by the margin, or falls back to baseline-scaled with its reason."""
+    plan = planned(path, "optimised").plan
+    report = plan.settings["optimiser"]
+    assert len(report["motions"]) > 0 and "passed" in plan.verification.details["clearance"]
+    v_max, a_max, j_max = (np.array(arm.limits.velocity), np.array(arm.limits.acceleration),
+                           np.array(arm.limits.jerk))
+    for motion in report["motions"]:
+        if motion["status"] == "fallback":
+            assert motion["reason"]
+        elif motion["status"] == "optimised":
+            assert motion["min_clearance_m"] >= 0.005 - 1e-9
+    for stage in plan.stages:
+        if stage.interpolation != "optimised":
+            continue
+        d = stage_derivatives(stage)
+        peaks = np.maximum(d.setpoint_peaks, d.dense_peaks)
+        assert (peaks[0] <= v_max + 1e-9).all() and (peaks[1] <= a_max * (1 + 1e-9)).all()
+        assert (d.setpoint_peaks[2] <= j_max * (1 + 1e-6)).all()  # jerk: set-points
+        target = plan.waypoints[stage.waypoint]
+        assert np.linalg.norm(arm.pose(stage.q[-1])[:3] - target.pose[:3]) < 1e-4

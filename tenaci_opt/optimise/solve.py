@@ -29,10 +29,10 @@ class OptimiserSettings:
     box_reach: float = 0.08  # boxes farther than this from the seed's spheres are left out
     pair_reach: float = 0.03  # sphere-box pairs that stay farther apart get no constraint
     sample_period: float = 0.01  # s between set-points: the executor's period (ROBOTIS: 10 ms)
-    # Kept in hand below the Arm's bounds: the verification's cubic-spline resample of
-    # jerk-limited set-points overshoots acceleration by ~2% and jerk by ~15% (measured).
+    # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
+    # resample of jerk-limited set-points reads up to ~2% high (measured).
     acceleration_headroom: float = 0.97
-    jerk_headroom: float = 0.85
+    jerk_headroom: float = 1.0
 
 
 @dataclass(frozen=True)

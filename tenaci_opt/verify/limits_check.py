@@ -10,6 +10,12 @@ from ..limits import JointLimits
 from ..plan import Plan
 
 ORDERS = ("velocity", "acceleration", "jerk")
+# Position, velocity and acceleration are judged on the set-points and on the dense resample;
+# jerk on the set-points only (third differences at the plan's own period, what the servos are
+# sent). The resample is a cubic spline, whose jerk is piecewise constant and rings at every
+# jerk switch of the motion it passes through: on exactly known jerk-limited motions sampled
+# at 10 ms it read up to 25% above their true jerk, so it is reported as `ratio_dense` only.
+DENSE_JERK = "reported"
 # A jump is a step between consecutive set-points that is large (> `jump` rad), much larger
 # than the smaller of the steps next to it, and more than the joint's velocity limit allows in
 # that interval (a branch flip, a spike); or a gap of more than `stage_gap` rad between one
@@ -56,6 +62,8 @@ def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
                 ratios = peaks[order] / bounds[name]
                 j = int(np.argmax(ratios))
                 entry[f"ratio_{measure}"] = max(entry[f"ratio_{measure}"], float(ratios[j]))
+                if measure == "dense" and name == "jerk":
+                    continue  # reported, not judged: see DENSE_JERK
                 if ratios[j] > entry["ratio"]:
                     entry.update(ratio=float(ratios[j]), stage=k, time=float(times[order, j]),
                                  joint=j + 1)
