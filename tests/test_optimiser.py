@@ -136,3 +136,11 @@ def test_a_failed_solve_falls_back_and_says_so(tmp_path, arm):
     assert len(plan.stages) == len(reference.stages)
     for a, b in zip(plan.stages, reference.stages, strict=True):
         np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_the_optimiser_needs_the_scene(planned, arm):
+    from tenaci_opt.errors import InvalidInputError
+
+    waypoints = planned(TASK_2A).program.waypoints
+    with pytest.raises(InvalidInputError, match="needs the task's scene"):
+        OptimisedPlanner().plan(PlanningProblem(arm, waypoints))

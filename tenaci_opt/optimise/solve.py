@@ -32,7 +32,6 @@ class OptimiserSettings:
     # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
     # resample of jerk-limited set-points reads up to ~2% high (measured).
     acceleration_headroom: float = 0.97
-    jerk_headroom: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -79,7 +78,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     upper = np.maximum(np.array(limits.upper) - POSITION_INSET, ends.max(axis=0))
     v_max = np.array(limits.velocity)
     a_max = np.array(limits.acceleration) * settings.acceleration_headroom
-    j_max = np.array(limits.jerk) * settings.jerk_headroom
+    j_max = np.array(limits.jerk)
     q_lo = np.tile(lower[:, None], (1, n_knots))
     q_hi = np.tile(upper[:, None], (1, n_knots))
     q_lo[:, 0] = q_hi[:, 0] = q_start

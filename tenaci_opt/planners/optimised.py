@@ -24,10 +24,6 @@ CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
 TOUCHING = 1e-9  # m of penetration that is rounding: surfaces meant to touch
 
 
-def _box_slots(count: int) -> int:
-    return max(4, int(np.ceil(count / 4)) * 4)
-
-
 @register("optimised")
 class OptimisedPlanner:
     name = "optimised"
@@ -113,7 +109,7 @@ class OptimisedPlanner:
 
         boxes = near_boxes(scene_boxes(list(ctx.objects)), sphere_points(q_seed).reshape(-1, 3),
                            s.box_reach)
-        boxes = boxes.padded(_box_slots(len(boxes.owners)))
+        boxes = boxes.padded(max(1, len(boxes.owners)))  # a far dummy when nothing is near
         touchable = {obj for body, obj in ctx.allowed if body in GRIPPER_BODIES}
         mask = self._mask(motion, boxes, touchable)
         floor_mask = self._floor_mask(motion, spheres, ctx.attachment, "floor" in touchable)
