@@ -66,7 +66,7 @@ def ruckig_duration(q0, q1, limits) -> float:
 def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[float]:
     """Optimised / ruckig durations of unobstructed rest-to-rest motions."""
     from tenaci_opt.optimise.motions import Motion, Phase
-    from tenaci_opt.optimise.proxies import Boxes, gripper_spheres, near_pairs
+    from tenaci_opt.optimise.proxies import RELIEVED, Boxes, gripper_spheres, near_pairs
     from tenaci_opt.optimise.seed import seed_derivatives
     from tenaci_opt.optimise.solve import OptimiserSettings, solve_motion
 
@@ -87,10 +87,37 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
         path, h = np.linspace(q0, q1, knots), np.full(intervals, 0.05)
         v, a, j = seed_derivatives(path, h)
         solution = solve_motion(arm, limits, motion, q0, q1, path, h, v, a, j, spheres,
-                                nowhere, pairs, np.zeros((knots, len(spheres.radii))),
+                                nowhere, pairs, np.full((knots, len(spheres.radii)), RELIEVED),
                                 settings)
         ratios.append(solution.duration / ruckig_duration(q0, q1, same))
     return ratios
+
+
+def solver_table(arm, paths) -> None:
+    """The same NLPs solved by fatrop (IPOPT where it fails, the default) and by IPOPT alone:
+    solve time per motion and the plan's duration."""
+    from tenaci_opt.optimise.solve import OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimisedPlanner
+
+    if not paths:
+        return
+    print(f"{'solver':<26}{'fatrop med ms':>14}{'ipopt med ms':>14}{'ratio':>7}"
+          f"{'fatrop s':>10}{'ipopt s':>9}{'fatrop->ipopt':>15}")
+    for path in paths:
+        runs = {}
+        for solver in ("fatrop", "ipopt"):
+            planner = OptimisedPlanner(OptimiserSettings(solver=solver))
+            plan_task(path, planner, arm)  # every NLP built
+            planned = plan_task(path, planner, arm)
+            report = planned.plan.settings["optimiser"]["motions"]
+            runs[solver] = ([m["solve_s"] * 1000 for m in report if "solve_s" in m],
+                            planned.plan.duration,
+                            sum(m.get("solver") == "ipopt" for m in report))
+        fatrop, ipopt = runs["fatrop"], runs["ipopt"]
+        print(f"{path.stem:<26}{np.median(fatrop[0]):>14.0f}{np.median(ipopt[0]):>14.0f}"
+              f"{np.median(fatrop[0]) / np.median(ipopt[0]):>7.2f}{fatrop[1]:>10.2f}"
+              f"{ipopt[1]:>9.2f}{fatrop[2]:>15}")
+    print("(fatrop->ipopt: motions fatrop failed and IPOPT then solved)\n")
 
 
 def main() -> None:
@@ -157,6 +184,9 @@ def main() -> None:
     if all_solves:
         print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30), optimised / "
               f"lower bound median {np.median(all_ratios):.3f} (goal 1.05)\n")
+
+    solver_table(arm, [p for p in paths if p.stem in ("2a-demo-day", "2b-demo-day",
+                                                      "2c-demo-day", "3-demo-day")])
 
     print(f"{'unobstructed motions':<26}{'intervals':>10}{'optimised / ruckig med/max':>30}")
     for intervals in (8, 16, 24):

@@ -68,6 +68,10 @@ def _summary(plan, label: str) -> str:
         for m in motions:
             if m["status"] == "fallback":
                 lines.append(f"  fallback {m['from']} -> {m['to']}: {m['reason']}")
+        for turned in optimiser.get("stops_turned", []):
+            lines.append(f"  stop {turned['stop']!r} turned by {turned['pitch_change_rad']:+.2f} "
+                         f"rad about its TCP (the task's pose touched "
+                         f"{turned['reference_contact']})")
     lines.append(f"verdict: {'PASSED' if v.passed else 'FAILED'} ({v.summary})")
     return "\n".join(lines)
 

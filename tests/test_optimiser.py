@@ -201,3 +201,25 @@ def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
     assert position["passed"] and position["excess_rad"] == 0.0
     ends = [stage.q[-1] for stage in plan.stages]
     assert max(q[2] for q in ends) > arm.limits.upper[2] - 0.02  # a stop within the inset
+
+
+def test_a_stop_in_contact_is_turned_about_its_tcp(planned):
+    """2b's third rotation places the cube straight next to the base, where the task's pose
+    folds link4 onto the base: no path can reach that stop without contact, so the optimiser
+    turns the gripper about the TCP (the cube lands on the same spot) until it clears."""
+    result = planned(REPO / "tasks" / "2b-demo-day.toml", "optimised")
+    plan, program = result.plan, result.program
+    report = plan.settings["optimiser"]
+    assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
+    assert plan.verification.passed, plan.verification.summary
+    turned = {t["waypoint"]: t for t in report["stops_turned"]}
+    assert turned and all("base" in t["reference_contact"] for t in turned.values())
+    for i, (before, after) in enumerate(zip(program.waypoints, plan.waypoints, strict=True)):
+        np.testing.assert_allclose(after.pose[:3], before.pose[:3], atol=1e-12)
+        if i in turned:
+            change = after.pitch - before.pitch
+            assert change == pytest.approx(turned[i]["pitch_change_rad"], abs=1e-4)
+            assert 0 < abs(change) <= 0.5
+            assert turned[i]["clearance_m"] >= 0.005
+        else:
+            assert after == before

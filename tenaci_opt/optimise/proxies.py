@@ -18,8 +18,11 @@ from ..scene import SceneObject
 
 # (x, y, z, radius) in the link5 frame; y of the fingers is added per opening.
 _FINGER_SPHERES = ((0.040, 0.0087, 0.0, 0.014), (0.060, 0.0087, 0.0, 0.013))
+# The last is joint 4 itself, where the forearm's servo end and the wrist's horn meet: round
+# about the joint, so a sphere there fits both links whatever q4 (a folded wrist brings it
+# down onto the base).
 _WRIST_SPHERES = ((0.036, 0.0, 0.009, 0.030), (0.064, 0.042, 0.007, 0.028),
-                  (0.064, -0.042, 0.007, 0.028))
+                  (0.064, -0.042, 0.007, 0.028), (0.0, 0.0, 0.0, 0.026))
 
 
 @dataclass(frozen=True)
@@ -168,3 +171,16 @@ def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.
     pad = slots - len(sphere)
     return Pairs(np.concatenate([sphere, np.zeros(pad, dtype=int)]),
                  np.concatenate([box, np.zeros(pad, dtype=int)]), relief)
+
+
+def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, margin: float,
+                 anchor: np.ndarray) -> np.ndarray:
+    """(knots, spheres) m of the floor margin each sphere is let off at each knot: `RELIEVED`
+    where the mask (1: must clear the floor) frees it, and near a stop (`anchor`, as in
+    `near_pairs`) whatever the stop itself lacks: a straight grip 29 mm above the board
+    leaves the joint-4 sphere less than the margin there, and the task fixed that pose."""
+    gap = points[..., 2] - spheres.radii[None]  # (knots, spheres)
+    near_stop = anchor >= 0
+    at_stop = gap[np.where(near_stop, anchor, 0)]
+    relief = np.where(near_stop[:, None], np.maximum(margin - at_stop, 0.0), 0.0)
+    return np.where(floor_mask > 0, relief, RELIEVED)

@@ -10,16 +10,23 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
+from .layout import Layout
 from .motions import Motion
 from .proxies import Boxes, Pairs, Spheres
 from .transcription import (
     H_MIN,
+    MAX_ITERATIONS,
     MIDPOINT_INSET,
     POSITION_INSET,
+    Solver,
     Structure,
     build_nlp,
     interval_bound,
 )
+
+# Largest violation of a constraint (in the solver's units: m, rad, tolerances) a solution
+# may keep: IPOPT's own default acceptance is 1e-4.
+CONSTRAINT_VIOLATION = 1e-5
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,9 @@ class OptimiserSettings:
     # jerk x k^3 (the same paths, slower); `drawing_tradeoff` lowers it until the servos,
     # as modelled, draw within a tracking bound.
     drawing_pace: float = 1.0
+    # fatrop exploits the stages (a Riccati recursion); a motion it fails is solved again
+    # with IPOPT, and `solver="ipopt"` uses IPOPT alone
+    solver: Solver = "fatrop"
     # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
     # resample of jerk-limited set-points reads up to ~2% high (measured).
     acceleration_headroom: float = 0.97
@@ -105,11 +115,11 @@ def structure_of(motion: Motion, spheres: Spheres, pairs: Pairs) -> Structure:
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
-                 spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_mask: np.ndarray,
+                 spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_relief: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
     structure = structure_of(motion, spheres, pairs)
-    nlp = build_nlp(arm, structure)
-    n_knots, n_int, n_phase = structure.knots, structure.intervals, len(motion.phases)
+    layout = Layout(structure.intervals)
+    n_knots, n_int = structure.knots, structure.intervals
     # Inside the limits by the inset, unless a stop itself is closer to them (the reference's
     # orientation search leaves stops right at a limit).
     ends = np.stack([q_start, q_end])
@@ -128,46 +138,65 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     for bound in (v_lo, v_hi, a_lo, a_hi):
         bound[:, rest] = 0.0
     j_lo, j_hi = np.tile(-j_max[:, None], (1, n_int)), np.tile(j_max[:, None], (1, n_int))
-    order = "F"  # CasADi vec() stacks columns
-    lbx = np.concatenate([q_lo.ravel(order), v_lo.ravel(order), a_lo.ravel(order),
-                          j_lo.ravel(order), np.full(n_phase, H_MIN)])
-    ubx = np.concatenate([q_hi.ravel(order), v_hi.ravel(order), a_hi.ravel(order),
-                          j_hi.ravel(order), [_longest_interval(p.kind, settings)
-                                              for p in motion.phases]])
+    h_hi = np.concatenate([np.full(p.intervals, _longest_interval(p.kind, settings))
+                           for p in motion.phases])
+    # s, the previous interval's duration, follows from the dynamics; the first has no
+    # interval before it, and is held where it cannot matter
+    s_lo, s_hi = np.full(n_knots, -np.inf), np.full(n_knots, np.inf)
+    s_lo[0] = s_hi[0] = H_MIN
+    lbx = layout.pack(q_lo, v_lo, a_lo, j_lo, np.full(n_int, H_MIN), s_lo)
+    ubx = layout.pack(q_hi, v_hi, a_hi, j_hi, h_hi, s_hi)
     if warm is None:
-        phase_h = []
-        k = 0
-        for phase in motion.phases:
-            phase_h.append(seed_h[k])
-            k += phase.intervals
-        x0 = np.concatenate([seed_q.T.ravel(order), seed_v.T.ravel(order),
-                             seed_a.T.ravel(order), seed_j.T.ravel(order), phase_h])
+        x0 = layout.pack(seed_q.T, seed_v.T, seed_a.T, seed_j.T, seed_h,
+                         np.concatenate([[H_MIN], seed_h]))
     else:
         x0 = warm
     x0 = np.clip(x0, lbx, ubx)
+    order = "F"  # CasADi vec() stacks columns
     anchors = np.column_stack([np.concatenate([p.start_pose, p.end_pose])
                                for p in motion.phases])
     p = np.concatenate([
         anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
         boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
-        boxes.yaws[pairs.box], pairs.relief.ravel(order), floor_mask.ravel(order),
+        boxes.yaws[pairs.box], pairs.relief.ravel(order), floor_relief.ravel(order),
         [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
         [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
          settings.vertical_pitch],
         [settings.smoothness],
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
         np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0))])
-    started = time.perf_counter()
-    unit = nlp.x_unit
-    result = nlp.solver(x0=x0 / unit, p=p, lbx=lbx / unit, ubx=ubx / unit, lbg=nlp.lbg,
-                        ubg=nlp.ubg)
-    seconds = time.perf_counter() - started
-    stats = nlp.solver.stats()
-    status = str(stats.get("return_status", "unknown"))
-    x = np.array(result["x"]).ravel() * unit
-    Q, V, A, J, H = (np.array(m) for m in nlp.unpack(x))
-    h = np.concatenate([np.full(ph.intervals, H.ravel()[i]) for i, ph in
-                        enumerate(motion.phases)])
-    success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+    seconds = 0.0
+    solvers = ("fatrop", "ipopt") if settings.solver == "fatrop" else (settings.solver,)
+    for name in solvers:  # IPOPT again where fatrop fails: slower, and sometimes surer
+        nlp = build_nlp(arm, structure, name)
+        started = time.perf_counter()
+        unit = nlp.x_unit
+        result = nlp.solver(x0=x0 / unit, p=p, lbx=lbx / unit, ubx=ubx / unit, lbg=nlp.lbg,
+                            ubg=nlp.ubg)
+        seconds += time.perf_counter() - started
+        x = np.array(result["x"]).ravel() * unit
+        status, success = _outcome(nlp, result, x, lbx, ubx)
+        if success:
+            break
+    Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x)
+
+
+def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tuple[str, bool]:
+    """The solver's status, and whether its answer is one: it said so, within the iteration
+    limit (fatrop reports success when it stops there), and the constraints hold."""
+    stats = nlp.solver.stats()
+    status = str(stats.get("unified_return_status", stats.get("return_status", "unknown")))
+    said = bool(stats.get("success", False)) or \
+        stats.get("return_status") == "Solved_To_Acceptable_Level"
+    if stats.get("iter_count", 0) >= MAX_ITERATIONS:
+        return f"{status} after the iteration limit ({MAX_ITERATIONS})", False
+    g = np.array(result["g"]).ravel()
+    violation = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg,
+                                                                           initial=0.0)),
+                    float(np.max((lbx - x) / nlp.x_unit, initial=0.0)),
+                    float(np.max((x - ubx) / nlp.x_unit, initial=0.0)))
+    if said and violation > CONSTRAINT_VIOLATION:
+        return f"{status} with a constraint off by {violation:.1e}", False
+    return status, said

@@ -13,9 +13,10 @@ from ..collision import CollisionWorld
 from ..errors import InvalidInputError, UnreachableError
 from ..interpolation import sample_times
 from ..optimise.legs import leg_height
-from ..optimise.motions import Motion, split_motions, with_rises
+from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
 from ..optimise.proxies import (
     Boxes,
+    floor_relief,
     gripper_spheres,
     near_boxes,
     near_pairs,
@@ -30,6 +31,7 @@ from ..optimise.solve import (
     paced,
     solve_motion,
 )
+from ..optimise.stops import MovedStop, clear_stop, stops_in_contact
 from ..plan import Plan, Stage
 from ..robot_geometry import GRIPPER_BODIES
 from ..verify.events import replay
@@ -38,6 +40,7 @@ from .baseline_scaled import BaselineScaledPlanner
 
 CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
 TOUCHING = 1e-9  # m of penetration that is rounding: surfaces meant to touch
+STOP_PASSES = 3  # rounds of turning stops in contact
 
 
 @register("optimised")
@@ -52,20 +55,17 @@ class OptimisedPlanner:
     def plan(self, problem: PlanningProblem) -> Plan:
         if problem.scene is None:
             raise InvalidInputError("the optimised planner needs the task's scene")
-        arm, waypoints, s = problem.arm, list(problem.waypoints), self.settings
+        arm, s = problem.arm, self.settings
+        waypoints, moved = self._clear_stops(problem)
+        problem = replace(problem, waypoints=tuple(waypoints))
         # what `baseline-scaled` itself would do, at its own period (a finer one changes the
         # reference's splines, and their scaled times)
         fallback_plan = BaselineScaledPlanner().plan(
             replace(problem, period=BaselineScaledPlanner.default_period))
         motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
         stop_q = self._stop_configurations(arm, waypoints, motions)
+        contexts = self._contexts(arm, waypoints, motions, stop_q, problem.scene)
         seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
-        # The world at each motion (what is carried, what may be touched) from a plan of the
-        # seeds: the gripper acts only at stops, which the seeds reach exactly.
-        seed_stages = [Stage(t=np.linspace(0, 1, len(q)), q=q, gripper=waypoints[m.end].gripper,
-                             waypoint=m.end) for m, (q, _) in zip(motions, seeds, strict=True)]
-        seed_plan = Plan(self.name, arm.limits, tuple(waypoints), tuple(seed_stages))
-        contexts, _ = replay(seed_plan, arm, problem.scene)
         motions = [self._fit_legs(arm, m, q, ctx)
                    for m, (q, _), ctx in zip(motions, seeds, contexts, strict=True)]
         seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
@@ -101,10 +101,52 @@ class OptimisedPlanner:
         settings = {**problem.settings, "period": problem.period,
                     "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
                                   "rise_m": [s.min_rise, s.rise], "motions": report,
-                                  "fallbacks": len(fallbacks)}}
+                                  "fallbacks": len(fallbacks),
+                                  "stops_turned": [m.to_dict() for m in moved]}}
         return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
 
     # -- pieces -------------------------------------------------------------------------
+
+    def _contexts(self, arm, waypoints, motions: list[Motion], stop_q, scene) -> list:
+        """The world at each motion (what is carried, what may be touched), from a plan that
+        jumps from stop to stop: the gripper acts only at stops."""
+        stages = [Stage(t=np.array([0.0, 1.0]), q=np.stack([stop_q[m.start], stop_q[m.end]]),
+                        gripper=waypoints[m.end].gripper, waypoint=m.end) for m in motions]
+        jumps = Plan(self.name, arm.limits, tuple(waypoints), tuple(stages))
+        return replay(jumps, arm, scene)[0]
+
+    def _clear_stops(self, problem: PlanningProblem) -> tuple[list, list[MovedStop]]:
+        """The waypoints with each grasp or release stop that is in contact turned about its
+        TCP until clear (see `optimise.stops`); a turned grasp holds the cube differently at
+        its release, so the check runs again (a bounded number of times)."""
+        s, arm, scene = self.settings, problem.arm, problem.scene
+        waypoints = list(problem.waypoints)
+        moved: dict[int, MovedStop] = {}
+        for _ in range(STOP_PASSES):
+            motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
+            stop_q = self._stop_configurations(arm, waypoints, motions)
+            contexts = self._contexts(arm, waypoints, motions, stop_q, scene)
+            contexts_of: dict[int, list] = {}
+            for motion, ctx in zip(motions, contexts, strict=True):
+                for index in (motion.start, motion.end):
+                    if is_gripper_event(waypoints, index):
+                        contexts_of.setdefault(index, []).append(ctx)
+            touching = stops_in_contact(arm, stop_q, contexts_of)
+            changed = False
+            for index, was in touching.items():
+                before = waypoints[index]
+                turned, clearance = clear_stop(arm, before, contexts_of[index], s.margin)
+                if turned is before:
+                    continue
+                waypoints[index] = turned
+                earlier = moved.get(index)  # turned in an earlier pass: report the total
+                moved[index] = MovedStop(
+                    index, turned.name, turned.pitch - problem.waypoints[index].pitch,
+                    earlier.was if earlier else was, clearance)
+                changed = True
+            if not changed:
+                break
+        return waypoints, [moved[i] for i in sorted(moved)]
 
     @staticmethod
     def _stop_configurations(arm, waypoints, motions: list[Motion]) -> dict[int, np.ndarray]:
@@ -156,10 +198,12 @@ class OptimisedPlanner:
         solve_seconds, last, clearance, closest = 0.0, None, 0.0, ""
         def solve(sphere_set, box_mask, floor, start, path):
             # constraints only for the sphere-box pairs that come near along the path
-            pairs = near_pairs(sphere_set, boxes, sphere_points(path), box_mask, s.pair_reach,
+            points = sphere_points(path)
+            pairs = near_pairs(sphere_set, boxes, points, box_mask, s.pair_reach,
                                s.margin + s.cushion, anchor)
+            relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor)
             return solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
-                                a, j, sphere_set, boxes, pairs, floor, s, start)
+                                a, j, sphere_set, boxes, pairs, relief, s, start)
 
         drawing = all(phase.kind == "segment" for phase in motion.phases)
         limits = paced(arm.limits, s.drawing_pace) if drawing else arm.limits
