@@ -223,3 +223,41 @@ def test_a_stop_in_contact_is_turned_about_its_tcp(planned):
             assert turned[i]["clearance_m"] >= 0.005
         else:
             assert after == before
+
+
+MOVE = 'kind = "move"\n[[cubes]]\nstart = [0.1, 0.15]\nfinish = [-0.1, 0.15]\n'
+
+
+def _plan_move(tmp_path, arm, settings):
+    t = task(tmp_path, MOVE)
+    program = build_program(t, arm)
+    scene = task_scene(t)
+    plan = OptimisedPlanner(settings).plan(PlanningProblem(arm, program.waypoints, 0.01,
+                                                           scene=scene))
+    return plan, verify_plan(plan, arm, scene)
+
+
+def test_fatrop_and_ipopt_find_the_same_motions(tmp_path, arm):
+    """The stage-ordered NLP solved by either solver: the same durations, both clean."""
+    durations = {}
+    for solver in ("fatrop", "ipopt"):
+        plan, verification = _plan_move(tmp_path, arm, OptimiserSettings(solver=solver))
+        motions = plan.settings["optimiser"]["motions"]
+        assert verification.passed, verification.summary
+        assert {m["solver"] for m in motions if m["status"] == "optimised"} == {solver}
+        durations[solver] = np.array([m["duration"] for m in motions])
+    np.testing.assert_allclose(durations["fatrop"], durations["ipopt"], rtol=0.01)
+
+
+def test_a_motion_fatrop_fails_is_solved_by_ipopt(tmp_path, arm, monkeypatch):
+    from tenaci_opt.optimise import transcription
+
+    transcription.build_nlp.cache_clear()  # solvers built with the crippled options only here
+    monkeypatch.setitem(transcription.FATROP_OPTIONS, "max_iter", 3)
+    try:
+        plan, verification = _plan_move(tmp_path, arm, OptimiserSettings())
+    finally:
+        transcription.build_nlp.cache_clear()
+    report = plan.settings["optimiser"]
+    assert report["fallbacks"] == 0 and verification.passed, verification.summary
+    assert {m["solver"] for m in report["motions"] if m["status"] == "optimised"} == {"ipopt"}

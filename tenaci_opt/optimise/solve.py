@@ -15,7 +15,6 @@ from .motions import Motion
 from .proxies import Boxes, Pairs, Spheres
 from .transcription import (
     H_MIN,
-    MAX_ITERATIONS,
     MIDPOINT_INSET,
     POSITION_INSET,
     Solver,
@@ -83,6 +82,7 @@ class MotionSolution:
     h: np.ndarray  # (intervals,)
     solve_seconds: float
     x: np.ndarray
+    solver: str = "ipopt"  # the one whose answer this is (or the last one tried)
 
     @property
     def duration(self) -> float:
@@ -180,7 +180,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         if success:
             break
     Q, V, A, J, h = layout.unpack(x)
-    return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x)
+    return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name)
 
 
 def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tuple[str, bool]:
@@ -190,8 +190,8 @@ def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tu
     status = str(stats.get("unified_return_status", stats.get("return_status", "unknown")))
     said = bool(stats.get("success", False)) or \
         stats.get("return_status") == "Solved_To_Acceptable_Level"
-    if stats.get("iter_count", 0) >= MAX_ITERATIONS:
-        return f"{status} after the iteration limit ({MAX_ITERATIONS})", False
+    if stats.get("iter_count", 0) >= nlp.max_iterations:
+        return f"{status} at the iteration limit ({nlp.max_iterations})", False
     g = np.array(result["g"]).ravel()
     violation = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg,
                                                                            initial=0.0)),

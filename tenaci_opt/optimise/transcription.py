@@ -78,6 +78,7 @@ class MotionNLP:
     lbg: np.ndarray
     ubg: np.ndarray
     tcp: ca.Function  # q -> (x, y, z, pitch)
+    max_iterations: int
 
 
 def _tcp_expr(arm: Arm, q):
@@ -255,10 +256,9 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     # merged: about a sixth off every evaluation
     nlp = {"x": x_solver, "p": p, "f": ca.cse(cost), "g": ca.cse(ca.vertcat(*g))}
     lbg, ubg = np.array(lbg, float), np.array(ubg, float)
+    own = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
+    options = {**SOLVER_OPTIONS, solver: own}
     if solver == "fatrop":
-        options = {**SOLVER_OPTIONS, "structure_detection": "auto",
-                   "equality": [bool(e) for e in lbg == ubg], "fatrop": dict(FATROP_OPTIONS)}
-    else:
-        options = {**SOLVER_OPTIONS, "ipopt": dict(IPOPT_OPTIONS)}
+        options |= {"structure_detection": "auto", "equality": [bool(e) for e in lbg == ubg]}
     return MotionNLP(structure, ca.nlpsol("motion", solver, nlp, options), layout, x_unit,
-                     lbg, ubg, tcp_fun)
+                     lbg, ubg, tcp_fun, int(own["max_iter"]))

@@ -235,7 +235,7 @@ class OptimisedPlanner:
                     waypoints, motion, "optimised", duration=round(solution.duration, 4),
                     seed_duration=round(total, 4), solve_s=round(solve_seconds, 4),
                     rounds=round_index + 1, min_clearance_m=round(clearance, 5),
-                    sphere_growth_m=round(grown, 4))
+                    sphere_growth_m=round(grown, 4), solver=solution.solver)
             grown += s.margin - clearance + 0.001
             warm, path = solution.x, solution.knots_q
         return None, self._entry(waypoints, motion, "fallback",
