@@ -65,6 +65,7 @@ def ruckig_duration(q0, q1, limits) -> float:
 
 def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[float]:
     """Optimised / ruckig durations of unobstructed rest-to-rest motions."""
+    from tenaci_opt.optimise.arm_floor import SOLIDS
     from tenaci_opt.optimise.motions import Motion, Phase
     from tenaci_opt.optimise.proxies import RELIEVED, Boxes, gripper_spheres, near_pairs
     from tenaci_opt.optimise.seed import seed_derivatives
@@ -88,6 +89,7 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
         v, a, j = seed_derivatives(path, h)
         solution = solve_motion(arm, limits, motion, q0, q1, path, h, v, a, j, spheres,
                                 nowhere, pairs, np.full((knots, len(spheres.radii)), RELIEVED),
+                                np.full((knots, len(SOLIDS)), RELIEVED),
                                 settings)
         ratios.append(solution.duration / ruckig_duration(q0, q1, same))
     return ratios

@@ -87,7 +87,7 @@ GRIPPER_BODIES = ("finger_left", "finger_right")
 # URDF link frames from the DH frames: link3 is the DH joint-2 frame turned back by beta (the
 # DH x follows the offset upper arm), and every arm link swaps DH (x, y, z) to URDF (x, z, -y).
 _DH_TO_URDF = rot_x(-np.pi / 2)
-_LINK_FROM_DH = {
+LINK_FROM_DH = {  # link: (index of its DH frame, the fixed turn from it)
     "link2": (0, translation(0.0, 0.0, 0.017)),
     "link3": (1, rot_z(-BETA) @ _DH_TO_URDF),
     "link4": (2, _DH_TO_URDF),
@@ -106,7 +106,7 @@ def body_frames(arm: Arm, q: np.ndarray, opening) -> BodyFrames:
     """Link and finger frames for configurations q (..., 4) and gripper openings (...,) m."""
     dh_frames = arm.link_frames(q)
     frames = {name: dh_frames[..., index, :, :] @ fixed
-              for name, (index, fixed) in _LINK_FROM_DH.items()}
+              for name, (index, fixed) in LINK_FROM_DH.items()}
     opening = np.broadcast_to(np.asarray(opening, dtype=float), q.shape[:-1])
     for name, sign in (("finger_left", 1.0), ("finger_right", -1.0)):
         offset = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4)).copy()

@@ -261,3 +261,17 @@ def test_a_motion_fatrop_fails_is_solved_by_ipopt(tmp_path, arm, monkeypatch):
     report = plan.settings["optimiser"]
     assert report["fallbacks"] == 0 and verification.passed, verification.summary
     assert {m["solver"] for m in report["motions"] if m["status"] == "optimised"} == {"ipopt"}
+
+
+def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
+    """move-with-goal-faces rotates both cubes in place 0.11 m from joint 1: placed straight,
+    the task's pose puts link3's servo block 6 mm into the board. The optimiser turns those
+    stops and keeps the upper arm and forearm (their own solids, in the NLP) clear of the
+    board on the way; the plan verifies clean."""
+    result = planned(REPO / "tasks" / "move-with-goal-faces.toml", "optimised")
+    report = result.plan.settings["optimiser"]
+    assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
+    assert any("link3 with floor" in t["reference_contact"] for t in report["stops_turned"])
+    v = result.plan.verification
+    assert v.passed, v.summary
+    assert v.details["min_clearance_in_transit_m"] >= 0.005 - 1e-9

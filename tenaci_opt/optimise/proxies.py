@@ -173,14 +173,19 @@ def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.
                  np.concatenate([box, np.zeros(pad, dtype=int)]), relief)
 
 
+def stop_relief(gap: np.ndarray, margin: float, anchor: np.ndarray) -> np.ndarray:
+    """(knots, n) m of the margin let off where knots are near a stop (`anchor`, as in
+    `near_pairs`): whatever the stop itself lacks of it, given the gaps (knots, n) along the
+    path (the task fixed the stop's pose)."""
+    near_stop = anchor >= 0
+    at_stop = gap[np.where(near_stop, anchor, 0)]
+    return np.where(near_stop[:, None], np.maximum(margin - at_stop, 0.0), 0.0)
+
+
 def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, margin: float,
                  anchor: np.ndarray) -> np.ndarray:
     """(knots, spheres) m of the floor margin each sphere is let off at each knot: `RELIEVED`
-    where the mask (1: must clear the floor) frees it, and near a stop (`anchor`, as in
-    `near_pairs`) whatever the stop itself lacks: a straight grip 29 mm above the board
-    leaves the joint-4 sphere less than the margin there, and the task fixed that pose."""
-    gap = points[..., 2] - spheres.radii[None]  # (knots, spheres)
-    near_stop = anchor >= 0
-    at_stop = gap[np.where(near_stop, anchor, 0)]
-    relief = np.where(near_stop[:, None], np.maximum(margin - at_stop, 0.0), 0.0)
+    where the mask (1: must clear the floor) frees it, and near a stop what the stop lacks (a
+    straight grip 29 mm above the board leaves the joint-4 sphere less than the margin)."""
+    relief = stop_relief(points[..., 2] - spheres.radii[None], margin, anchor)
     return np.where(floor_mask > 0, relief, RELIEVED)

@@ -116,6 +116,7 @@ def structure_of(motion: Motion, spheres: Spheres, pairs: Pairs) -> Structure:
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
                  spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_relief: np.ndarray,
+                 link_relief: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
     structure = structure_of(motion, spheres, pairs)
     layout = Layout(structure.intervals)
@@ -160,6 +161,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
         boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
         boxes.yaws[pairs.box], pairs.relief.ravel(order), floor_relief.ravel(order),
+        link_relief.ravel(order),
         [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
         [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
          settings.vertical_pitch],

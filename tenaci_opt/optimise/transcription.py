@@ -27,6 +27,8 @@ import casadi as ca
 import numpy as np
 
 from ..arm import Arm
+from ..robot_geometry import LINK_FROM_DH
+from .arm_floor import SOLIDS, link_floor_heights_symbolic
 from .layout import STATE, Layout
 
 H_MIN, H_MAX = 0.002, 0.08
@@ -87,10 +89,8 @@ def _tcp_expr(arm: Arm, q):
 
 
 def _link5_expr(arm: Arm, q):
-    from ..robot_geometry import _DH_TO_URDF
-
-    joint4 = arm.link_frames_symbolic(q)[3]
-    return ca.mtimes(joint4, ca.DM(_DH_TO_URDF))
+    index, fixed = LINK_FROM_DH["link5"]
+    return ca.mtimes(arm.link_frames_symbolic(q)[index], ca.DM(fixed))
 
 
 def _box_distance(p, centre, half, yaw):
@@ -143,6 +143,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     box_yaw = ca.SX.sym("box_yaw", P)
     relief = ca.SX.sym("relief", n_knots, P)  # m of the margin a pair is let off at a knot
     floor_relief = ca.SX.sym("floor_relief", n_knots, S)  # m of the floor margin let off
+    link_relief = ca.SX.sym("link_relief", n_knots, len(SOLIDS))  # the same for the links
     limits = ca.SX.sym("limits", 3)  # velocity, acceleration, jerk (the tightest joint's)
     v_max = ca.SX.sym("v_max", 4)
     margin = ca.SX.sym("margin")
@@ -152,7 +153,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     q_limits = ca.SX.sym("q_limits", 8)  # lower, upper joint limits
     p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
                    ca.vec(box_c), ca.vec(box_h), box_yaw, ca.vec(relief), ca.vec(floor_relief),
-                   limits, v_max, margin, tolerance, weight, q_limits)
+                   ca.vec(link_relief), limits, v_max, margin, tolerance, weight, q_limits)
 
     g, lbg, ubg = [], [], []
 
@@ -170,6 +171,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     q_sym = ca.SX.sym("q", 4)
     tcp_fun = ca.Function("tcp", [q_sym], [_tcp_expr(arm, q_sym)])
     link5_fun = ca.Function("link5", [q_sym], [_link5_expr(arm, q_sym)])
+    links_low = ca.Function("links_low", [q_sym], [link_floor_heights_symbolic(arm, q_sym)])
     phase_of_interval = [i for i, (_, n) in enumerate(structure.phases) for _ in range(n)]
     phase_start = np.concatenate([[0], np.cumsum([n for _, n in structure.phases])])
     jerk_max = limits[2]
@@ -218,7 +220,9 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
                 add(tcp_fun(Q[k])[2] - start[2], 0, ca.inf)
 
     def clearance(k):
-        """Every sphere to the floor, and the near sphere-box pairs, at knot k."""
+        """Every sphere and the upper arm's and forearm's solids to the floor, and the near
+        sphere-box pairs, at knot k."""
+        add(links_low(Q[k]) - margin + link_relief[k, :].T, 0, ca.inf)
         frame = link5_fun(Q[k])
         world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, S)
         add(world[2, :].T - radii - margin + floor_relief[k, :].T, 0, ca.inf)

@@ -12,6 +12,7 @@ import numpy as np
 from ..collision import CollisionWorld
 from ..errors import InvalidInputError, UnreachableError
 from ..interpolation import sample_times
+from ..optimise.arm_floor import SMOOTHING_ERROR, link_floor_heights
 from ..optimise.legs import leg_height
 from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
 from ..optimise.proxies import (
@@ -22,6 +23,7 @@ from ..optimise.proxies import (
     near_pairs,
     scene_boxes,
     sphere_centres,
+    stop_relief,
 )
 from ..optimise.seed import seed_derivatives, seed_durations, seed_path
 from ..optimise.solve import (
@@ -202,8 +204,10 @@ class OptimisedPlanner:
             pairs = near_pairs(sphere_set, boxes, points, box_mask, s.pair_reach,
                                s.margin + s.cushion, anchor)
             relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor)
+            links = stop_relief(link_floor_heights(arm, path) - SMOOTHING_ERROR,
+                                s.margin + s.cushion, anchor)
             return solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
-                                a, j, sphere_set, boxes, pairs, relief, s, start)
+                                a, j, sphere_set, boxes, pairs, relief, links, s, start)
 
         drawing = all(phase.kind == "segment" for phase in motion.phases)
         limits = paced(arm.limits, s.drawing_pace) if drawing else arm.limits
