@@ -118,9 +118,9 @@ class OptimisedPlanner:
         return replay(jumps, arm, scene)[0]
 
     def _clear_stops(self, problem: PlanningProblem) -> tuple[list, list[MovedStop]]:
-        """The waypoints with each grasp or release stop that is in contact turned about its
-        TCP until clear (see `optimise.stops`); a turned grasp holds the cube differently at
-        its release, so the check runs again (a bounded number of times)."""
+        """The waypoints with each grasp or release of a cube that is in contact turned about
+        its TCP until clear (see `optimise.stops`); a turned grasp holds the cube differently
+        at its release, so the check runs again (a bounded number of times)."""
         s, arm, scene = self.settings, problem.arm, problem.scene
         waypoints = list(problem.waypoints)
         moved: dict[int, MovedStop] = {}
@@ -133,6 +133,10 @@ class OptimisedPlanner:
                 for index in (motion.start, motion.end):
                     if is_gripper_event(waypoints, index):
                         contexts_of.setdefault(index, []).append(ctx)
+            for index, stop_contexts in list(contexts_of.items()):
+                if any(c.attachment is not None and c.attachment.obj.kind == "pen"
+                       for c in stop_contexts):
+                    del contexts_of[index]  # the strokes assume the pen held as the task has it
             touching = stops_in_contact(arm, stop_q, contexts_of)
             changed = False
             for index, was in touching.items():
