@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from functools import cache
 
 import numpy as np
 
@@ -170,6 +171,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0))])
     seconds = 0.0
     solvers = ("fatrop", "ipopt") if settings.solver == "fatrop" else (settings.solver,)
+    if not has_fatrop():  # a CasADi build without the plugin: IPOPT does it all
+        solvers = ("ipopt",)
     for name in solvers:  # IPOPT again where fatrop fails: slower, and sometimes surer
         nlp = build_nlp(arm, structure, name)
         started = time.perf_counter()
@@ -183,6 +186,13 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
             break
     Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name)
+
+
+@cache
+def has_fatrop() -> bool:
+    import casadi as ca
+
+    return bool(ca.has_nlpsol("fatrop"))
 
 
 def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tuple[str, bool]:
