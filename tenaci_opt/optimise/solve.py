@@ -173,6 +173,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     solvers = ("fatrop", "ipopt") if settings.solver == "fatrop" else (settings.solver,)
     if not has_fatrop():  # a CasADi build without the plugin: IPOPT does it all
         solvers = ("ipopt",)
+    if any(phase.kind == "segment" for phase in motion.phases) and settings.solver == "fatrop":
+        # Strokes held in a narrow corridor (its squared distance over the tolerance squared:
+        # 1e8 at 0.1 mm) stalled fatrop inside one solve for minutes; IPOPT copes
+        solvers = ("ipopt",)
     for name in solvers:  # IPOPT again where fatrop fails: slower, and sometimes surer
         nlp = build_nlp(arm, structure, name)
         started = time.perf_counter()
