@@ -275,3 +275,42 @@ def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
     v = result.plan.verification
     assert v.passed, v.summary
     assert v.details["min_clearance_in_transit_m"] >= 0.005 - 1e-9
+
+
+def test_an_answer_is_not_taken_on_the_solver_s_word_alone():
+    """fatrop says success at its iteration limit; any solver's 'success' with a constraint
+    off is refused too."""
+    from types import SimpleNamespace
+
+    from tenaci_opt.optimise.solve import _outcome
+
+    def nlp(iterations, limit=300):
+        stats = {"success": True, "return_status": 0, "iter_count": iterations,
+                 "unified_return_status": "SOLVER_RET_SUCCESS"}
+        return SimpleNamespace(solver=SimpleNamespace(stats=lambda: stats), max_iterations=limit,
+                               lbg=np.zeros(2), ubg=np.array([0.0, np.inf]), x_unit=np.ones(2))
+
+    bounds = (np.zeros(2), np.ones(2))
+    x = np.array([0.5, 0.5])
+    assert _outcome(nlp(20), {"g": np.array([0.0, 3.0])}, x, *bounds) == (
+        "SOLVER_RET_SUCCESS", True)
+    status, ok = _outcome(nlp(300), {"g": np.array([0.0, 3.0])}, x, *bounds)
+    assert not ok and "iteration limit (300)" in status
+    status, ok = _outcome(nlp(20), {"g": np.array([1e-3, 3.0])}, x, *bounds)
+    assert not ok and "constraint off by 1.0e-03" in status
+    status, ok = _outcome(nlp(20), {"g": np.zeros(2)}, np.array([0.5, 1.01]), *bounds)
+    assert not ok and "off by 1.0e-02" in status
+
+
+def test_strokes_and_a_casadi_without_fatrop_go_to_ipopt(monkeypatch, planned):
+    from tenaci_opt.optimise import solve
+
+    motions = split_motions(list(planned(REPO / "tasks" / "3-demo-day.toml").program.waypoints))
+    stroke = next(m for m in motions if all(p.kind == "segment" for p in m.phases))
+    transfer = next(m for m in motions if any(p.kind == "free" for p in m.phases))
+    settings = OptimiserSettings()
+    assert solve._solvers(stroke, settings) == ("ipopt",)
+    assert solve._solvers(transfer, settings) == ("fatrop", "ipopt")
+    assert solve._solvers(transfer, replace(settings, solver="ipopt")) == ("ipopt",)
+    monkeypatch.setattr(solve, "has_fatrop", lambda: False)
+    assert solve._solvers(transfer, settings) == ("ipopt",)

@@ -163,10 +163,7 @@ def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.
     sphere, box = np.nonzero(counted.min(axis=0) < reach)
     slots = max(slots_of, int(np.ceil(max(len(sphere), 1) / slots_of)) * slots_of)
     relief = np.full((knots, slots), RELIEVED)
-    near_stop = anchor >= 0
-    at_stop = gap[np.where(near_stop, anchor, 0)][:, sphere, box]  # (knots, pairs)
-    relief[:, :len(sphere)] = np.where(near_stop[:, None], np.maximum(margin - at_stop, 0.0),
-                                       0.0)
+    relief[:, :len(sphere)] = stop_relief(gap[:, sphere, box], margin, anchor)
     relief[:, :len(sphere)][box_mask[:, box] == 0] = RELIEVED
     pad = slots - len(sphere)
     return Pairs(np.concatenate([sphere, np.zeros(pad, dtype=int)]),

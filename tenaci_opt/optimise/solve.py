@@ -52,7 +52,7 @@ class OptimiserSettings:
     # as modelled, draw within a tracking bound.
     drawing_pace: float = 1.0
     # fatrop exploits the stages (a Riccati recursion); a motion it fails is solved again
-    # with IPOPT, and `solver="ipopt"` uses IPOPT alone
+    # with IPOPT, strokes go to IPOPT (`_solvers`), and `solver="ipopt"` uses IPOPT alone
     solver: Solver = "fatrop"
     # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
     # resample of jerk-limited set-points reads up to ~2% high (measured).
@@ -83,7 +83,7 @@ class MotionSolution:
     h: np.ndarray  # (intervals,)
     solve_seconds: float
     x: np.ndarray
-    solver: str = "ipopt"  # the one whose answer this is (or the last one tried)
+    solver: str  # the one whose answer this is (or the last one tried)
 
     @property
     def duration(self) -> float:
@@ -170,14 +170,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
         np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0))])
     seconds = 0.0
-    solvers = ("fatrop", "ipopt") if settings.solver == "fatrop" else (settings.solver,)
-    if not has_fatrop():  # a CasADi build without the plugin: IPOPT does it all
-        solvers = ("ipopt",)
-    if any(phase.kind == "segment" for phase in motion.phases) and settings.solver == "fatrop":
-        # Strokes held in a narrow corridor (its squared distance over the tolerance squared:
-        # 1e8 at 0.1 mm) stalled fatrop inside one solve for minutes; IPOPT copes
-        solvers = ("ipopt",)
-    for name in solvers:  # IPOPT again where fatrop fails: slower, and sometimes surer
+    for name in _solvers(motion, settings):
         nlp = build_nlp(arm, structure, name)
         started = time.perf_counter()
         unit = nlp.x_unit
@@ -190,6 +183,17 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
             break
     Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name)
+
+
+def _solvers(motion: Motion, settings: OptimiserSettings) -> tuple[Solver, ...]:
+    """The solvers to try on a motion, in turn: fatrop, then IPOPT where it fails (slower,
+    and sometimes surer); IPOPT alone when asked, without the fatrop plugin, or for strokes:
+    held in a narrow corridor (its squared distance over the tolerance squared, 1e8 at
+    0.1 mm) they stalled fatrop inside one solve for minutes."""
+    strokes = any(phase.kind == "segment" for phase in motion.phases)
+    if settings.solver == "ipopt" or strokes or not has_fatrop():
+        return ("ipopt",)
+    return ("fatrop", "ipopt")
 
 
 @cache

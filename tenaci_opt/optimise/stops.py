@@ -66,9 +66,9 @@ def clear_stop(arm: Arm, waypoint: Waypoint, contexts, margin: float) -> tuple[W
     """The stop at its smallest pitch change (within PITCH_REACH) that keeps the margin, or
     failing that the smallest that touches nothing; the waypoint itself when none does.
     Returns the waypoint and its clearance (m)."""
-    candidates = np.repeat(waypoint.pose[None], 2 * int(round(PITCH_REACH / PITCH_STEP)) + 1,
-                           axis=0)
-    candidates[:, 3] += _pitch_offsets()
+    offsets = _pitch_offsets()
+    candidates = np.repeat(waypoint.pose[None], offsets.size, axis=0)
+    candidates[:, 3] += offsets
     choice = arm.ik_first_valid(candidates)
     valid = np.nonzero(choice.valid)[0]
     if valid.size == 0:

@@ -83,7 +83,6 @@ class MotionNLP:
     x_unit: np.ndarray  # physical x = x_unit * solver x
     lbg: np.ndarray
     ubg: np.ndarray
-    tcp: ca.Function  # q -> (x, y, z, pitch)
     max_iterations: int
 
 
@@ -271,4 +270,4 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     if solver == "fatrop":
         options |= {"structure_detection": "auto", "equality": [bool(e) for e in lbg == ubg]}
     return MotionNLP(structure, ca.nlpsol("motion", solver, nlp, options), layout, x_unit,
-                     lbg, ubg, tcp_fun, int(own["max_iter"]))
+                     lbg, ubg, int(own["max_iter"]))

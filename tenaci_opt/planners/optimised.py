@@ -33,7 +33,7 @@ from ..optimise.solve import (
     paced,
     solve_motion,
 )
-from ..optimise.stops import MovedStop, clear_stop, stops_in_contact
+from ..optimise.stops import TOUCHING, MovedStop, clear_stop, stops_in_contact
 from ..plan import Plan, Stage
 from ..robot_geometry import GRIPPER_BODIES
 from ..verify.events import replay
@@ -41,7 +41,6 @@ from .base import PlanningProblem, register
 from .baseline_scaled import BaselineScaledPlanner
 
 CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
-TOUCHING = 1e-9  # m of penetration that is rounding: surfaces meant to touch
 STOP_PASSES = 3  # rounds of turning stops in contact
 
 
