@@ -72,8 +72,10 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
     from tenaci_opt.optimise.solve import OptimiserSettings, solve_motion
 
     settings, limits = OptimiserSettings(), arm.limits
-    same = replace(limits, acceleration=tuple(np.array(limits.acceleration)
-                                              * settings.acceleration_headroom))
+    same = replace(limits, velocity=tuple(np.array(limits.velocity)
+                                          * settings.velocity_headroom),
+                   acceleration=tuple(np.array(limits.acceleration)
+                                      * settings.acceleration_headroom))
     rng = np.random.default_rng(seed)
     lower, upper = np.array(limits.lower) / 2, np.array(limits.upper) / 2
     spheres = gripper_spheres(0.01, None)

@@ -38,7 +38,8 @@ class SceneObject:
     """A rigid object. `pose` is T_world_object; `primitives` are in the object frame.
 
     graspable objects can be picked (cubes, the pen holder, tool adaptors); `grip_height` is the
-    TCP height above the object frame's origin for a grip facing down.
+    TCP height above the object frame's origin for a grip facing down; `tip` is a pen's
+    writing point (object frame).
     """
 
     name: str
@@ -48,6 +49,7 @@ class SceneObject:
     graspable: bool = False
     red: str | None = None
     grip_height: float = 0.0
+    tip: tuple[float, float, float] | None = None
 
     @property
     def position(self) -> np.ndarray:
@@ -163,7 +165,8 @@ def make_pen(x: float, y: float, tip_offset: float, grip_z: float) -> SceneObjec
         [[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1.0]])
     shaft = Primitive.cylinder(0.005, shaft_length, shaft_pose)
     return SceneObject("pen", "pen", frame, (block, shaft), graspable=True,
-                       grip_height=grip_z - block_height / 2)
+                       grip_height=grip_z - block_height / 2,
+                       tip=(-tip_offset, 0.0, grip_z - block_height / 2))
 
 
 def make_prop(name: str, shape: str, x: float, y: float, size, yaw: float,

@@ -92,8 +92,9 @@ def _same(t):
     return np.asarray(t, float)
 
 
-def drawing_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
-                     step: float = 0.002) -> DrawingAccuracy:
+def _ink(arm: Arm, plan: Plan, response: ServoResponse, clock, step: float):
+    """Plan times (k,) at which the pen marks the paper, the mark's deviation from the strokes
+    there (mm), and the drawing window (first, last)."""
     strokes = _strokes(plan)
     if not strokes:
         raise InvalidInputError("the plan draws nothing: it has no pass-through waypoints")
@@ -105,11 +106,37 @@ def drawing_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
     link5 = body_frames(arm, response.at(clock(t)), 0.0).frames["link5"]
     tips = link5 @ tip_local
     inked = tips[:, 2] <= INKS
-    if not inked.any():
-        return DrawingAccuracy(float("nan"), float("nan"), last - first, 0)
-    deviation = _distance_to_polylines(tips[inked, :2], strokes) * 1000
+    deviation = _distance_to_polylines(tips[inked, :2], strokes) * 1000 if inked.any() \
+        else np.zeros(0)
+    return t[inked], deviation, (first, last)
+
+
+def _accuracy(deviation: np.ndarray, drawing_time: float) -> DrawingAccuracy:
+    if deviation.size == 0:
+        return DrawingAccuracy(float("nan"), float("nan"), drawing_time, 0)
     return DrawingAccuracy(float(np.sqrt(np.mean(deviation**2))), float(deviation.max()),
-                           last - first, int(inked.sum()))
+                           drawing_time, int(deviation.size))
+
+
+def drawing_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
+                     step: float = 0.002) -> DrawingAccuracy:
+    _, deviation, (first, last) = _ink(arm, plan, response, clock, step)
+    return _accuracy(deviation, last - first)
+
+
+def stroke_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
+                    step: float = 0.002) -> dict[str, DrawingAccuracy]:
+    """The same per stage that ends on a drawing point (in an optimised plan, a stroke), by
+    the stage's name; `drawing_time` is the stage's duration."""
+    t, deviation, _ = _ink(arm, plan, response, clock, step)
+    starts, ends = plan.stage_starts, plan.stage_ends
+    out = {}
+    for stage, start, end in zip(plan.stages, starts, ends, strict=True):
+        if stage.waypoint < 0 or plan.waypoints[stage.waypoint].role is not Role.PASS_THROUGH:
+            continue
+        during = (t >= start) & (t < end)
+        out[stage.name] = _accuracy(deviation[during], float(end - start))
+    return out
 
 
 def stop_accuracy(arm: Arm, plan: Plan, response: ServoResponse,

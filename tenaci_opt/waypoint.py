@@ -14,7 +14,7 @@ from .errors import InvalidInputError
 class Role(StrEnum):
     """What a planner must do at a waypoint.
 
-    STOP: reach exactly and at rest (grasp, release, pen down/up).
+    STOP: reach exactly and at rest (grasp, release, pen down).
     PASS_THROUGH: follow within a tolerance without stopping (a drawing point).
     VIA: a free hint, such as a bounce; an optimiser may move or drop it.
     """

@@ -1,20 +1,39 @@
 """Tracking metrics and the drawing trade-off."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from tenaci_opt.drawing_tradeoff import (
     TrackingBound,
     TrackingBoundError,
+    TradeoffPoint,
+    _tightening,
     baseline_point,
     fastest_within,
+    optimised_point,
 )
 from tenaci_opt.errors import InvalidInputError
+from tenaci_opt.optimise.motions import ends_stroke
+from tenaci_opt.optimise.solve import OptimiserSettings
+from tenaci_opt.pipeline import plan_task
+from tenaci_opt.planners.optimised import OptimisedPlanner
+from tenaci_opt.program.params import BaselineParams
+from tenaci_opt.robot_geometry import body_frames
 from tenaci_opt.servo import simulate
 from tenaci_opt.servo.model import ServoResponse
 from tenaci_opt.streaming import stream_plan
-from tenaci_opt.tracking import drawing_accuracy, stop_accuracy
+from tenaci_opt.tracking import (
+    INKS,
+    DrawingAccuracy,
+    _pen_tip_in_link5,
+    drawing_accuracy,
+    stop_accuracy,
+    stroke_accuracy,
+)
 from tenaci_opt.trajectory import PlanTrajectory
+from tenaci_opt.waypoint import Role
 
 from .conftest import REPO
 
@@ -36,6 +55,38 @@ def test_the_optimised_strokes_stay_within_their_tolerance(planned, arm):
     accuracy = drawing_accuracy(arm, plan, ideal(plan))
     assert accuracy.samples > 100
     assert accuracy.max_mm <= 0.5 + 78 * 0.002 + 0.01
+
+
+# m: the legs' tolerance for the TCP, and 2 mrad of pitch on a 78 mm pen
+STRAIGHT = 0.5e-3 + 0.078 * 0.002 + 1e-6
+
+
+def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_higher(
+        planned, arm):
+    """The reference lifts the pen 50 mm between strokes and stops up there; the optimiser
+    rests on a stroke's last point, lifts the pen straight up until its tip clears the paper
+    by the margin, and lands it straight down on the next stroke without stopping."""
+    plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
+    assert plan.verification.passed, plan.verification.summary
+    margin = OptimiserSettings().margin
+    tip_local = _pen_tip_in_link5(arm, plan)
+    lifts = [after for before, after in zip(plan.stages, plan.stages[1:], strict=False)
+             if ends_stroke(plan.waypoints, before.waypoint)]
+    pen_downs = sum(w.name.endswith("pen down") for w in plan.waypoints)
+    assert len(lifts) == pen_downs  # after every stroke: to the next one, or the last lift
+    for stage in lifts:
+        tip = (body_frames(arm, stage.q, 0.0).frames["link5"] @ tip_local)[:, :3]
+        from_start = np.linalg.norm(tip[:, :2] - tip[0, :2], axis=1)
+        inking = tip[:, 2] <= INKS
+        leaving = np.arange(len(tip)) < np.argmax(~inking)
+        assert from_start[leaving].max(initial=0.0) <= STRAIGHT  # up
+        if plan.waypoints[stage.waypoint].name.endswith("pen down"):
+            to_end = np.linalg.norm(tip[:, :2] - tip[-1, :2], axis=1)
+            landing = np.arange(len(tip)) > len(tip) - 1 - np.argmax(~inking[::-1])
+            assert to_end[landing].max(initial=0.0) <= STRAIGHT  # down
+            travelling = (from_start > 1e-3) & (to_end > 1e-3)
+            assert travelling.any() and tip[travelling, 2].min() >= margin
+            assert tip[:, 2].max() < BaselineParams().pen_lift / 2  # not the 50 mm
 
 
 def test_the_modelled_servos_draw_worse_than_the_plan_and_better_when_slower(planned, arm):
@@ -63,6 +114,59 @@ def test_stops_report_deviation_and_settling(planned, arm):
     assert all(s.deviation_mm < 20 and s.settling_time < 0.3 for s in stops), stops
     perfect = stop_accuracy(arm, plan, ideal(plan))
     assert max(s.deviation_mm for s in perfect) < 0.1
+
+
+def test_each_stroke_has_its_own_accuracy(planned, arm):
+    plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
+    response = ideal(plan)
+    strokes = stroke_accuracy(arm, plan, response)
+    ends = [plan.waypoints[s.waypoint] for s in plan.stages]
+    assert list(strokes) == [s.name for s, w in zip(plan.stages, ends, strict=True)
+                             if w.role is Role.PASS_THROUGH]
+    whole = drawing_accuracy(arm, plan, response)
+    # the strokes' marks are the drawing's, less what the pen leaves landing and lifting
+    assert 0.8 * whole.samples < sum(a.samples for a in strokes.values()) <= whole.samples
+    assert max(a.max_mm for a in strokes.values()) <= whole.max_mm
+
+
+def test_the_strokes_the_servos_draw_worst_are_slowed_down():
+    bound = TrackingBound(0.3, 0.9)
+    point = TradeoffPoint("optimised", "", 5.0, 4.0, rms_mm=0.35, max_mm=1.2)
+    strokes = {"wide": DrawingAccuracy(0.1, 0.4, 1.0, 100),  # within the bound
+               "tight arc": DrawingAccuracy(0.6, 1.2, 1.0, 100),  # over in rms and max
+               "lifted": DrawingAccuracy(float("nan"), float("nan"), 1.0, 0)}
+    factors = _tightening(bound, point, strokes)
+    assert set(factors) == {"tight arc"}
+    # by the worse of the two: its max, 0.9 / 1.2 of what it is
+    assert factors["tight arc"] == pytest.approx(0.97 * np.sqrt(0.9 / 1.2))
+    # nothing to blame on one stroke: all of them, a little
+    within = TradeoffPoint("optimised", "", 5.0, 4.0, rms_mm=0.35, max_mm=0.8)
+    calm = {"a": DrawingAccuracy(0.2, 0.8, 1.0, 100), "b": DrawingAccuracy(0.25, 0.8, 1.0, 9)}
+    assert _tightening(bound, within, calm) == {"a": 0.95, "b": 0.95}
+
+
+def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm):
+    task = REPO / "tasks" / "3-demo-day.toml"
+    default = planned(task, "optimised").plan
+    (stroke,) = [s for s in default.stages
+                 if default.waypoints[s.waypoint].role is Role.PASS_THROUGH]
+    slow = OptimisedPlanner(replace(OptimiserSettings(), stroke_paces=((stroke.name, 0.5),)))
+    plan = plan_task(task, slow, arm).plan
+    assert plan.verification.passed, plan.verification.summary
+    for a, b in zip(default.stages, plan.stages, strict=True):
+        if a.name == stroke.name:
+            assert b.duration > 1.5 * a.duration
+        else:
+            assert b.duration == pytest.approx(a.duration, rel=1e-6)
+
+
+def test_the_fastest_drawing_within_a_bound_keeps_it_slowing_only_what_it_must(arm):
+    bound = TrackingBound(0.4, 1.0)  # the demo-day pattern at full speed: about 0.46 / 1.2
+    best = fastest_within(DRAWING, arm, bound, rounds=3)
+    assert bound.holds(best.rms_mm, best.max_mm)
+    assert "strokes at" in best.setting  # single strokes slowed down, not the whole drawing
+    everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3)
+    assert best.task_time < everything_slow.task_time
 
 
 def test_a_bound_no_speed_can_meet_is_refused(arm):

@@ -8,7 +8,9 @@ A motion runs from one stop to the next at rest. Its phases carry its path const
   drawing stroke, point to point);
 - `free`: only limits and clearance; the vias in between are hints for the seed.
 A stop is a grasp or release site when the gripper command changes there; a pen-down stop
-(drawing points follow it) gets a vertical approach too.
+(drawing points follow it) gets a vertical approach too. A stroke's last drawing point ends a
+motion like a stop (the pen rests there: it leaves the paper straight up), and the motion
+from it starts with a vertical retreat.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ class Motion:
 
 
 def stop_indices(waypoints) -> list[int]:
-    """The start pose, every stop, and the last waypoint."""
-    stops = [0] + [i for i, w in enumerate(waypoints) if i > 0 and w.role is Role.STOP]
+    """The start pose, every stop, every stroke's last point, and the last waypoint."""
+    stops = [0] + [i for i, w in enumerate(waypoints)
+                   if i > 0 and (w.role is Role.STOP or ends_stroke(waypoints, i))]
     if stops[-1] != len(waypoints) - 1:
         stops.append(len(waypoints) - 1)
     return stops
@@ -54,6 +57,16 @@ def stop_indices(waypoints) -> list[int]:
 
 def is_gripper_event(waypoints, index: int) -> bool:
     return index > 0 and waypoints[index].gripper != waypoints[index - 1].gripper
+
+
+LIFTS = 0.001  # m: a waypoint this much higher than a drawing point lifts the pen off
+
+
+def ends_stroke(waypoints, index: int) -> bool:
+    """The last drawing point of a stroke: the waypoint after it lifts the pen."""
+    return (waypoints[index].role is Role.PASS_THROUGH and index + 1 < len(waypoints)
+            and waypoints[index + 1].role is not Role.PASS_THROUGH
+            and waypoints[index + 1].z > waypoints[index].z + LIFTS)
 
 
 def starts_stroke(waypoints, index: int) -> bool:
@@ -97,11 +110,12 @@ def split_motions(waypoints: list[Waypoint], free_intervals: int = 16,
         if np.allclose(a, b, atol=1e-9) and not inner:
             motions.append(Motion(start, end, (Phase("free", 1, a, b),), dwell=True))
             continue
-        if inner and all(w.role is Role.PASS_THROUGH for w in inner):
+        drawn = waypoints[end].role is Role.PASS_THROUGH or bool(inner)
+        if drawn and all(w.role is Role.PASS_THROUGH for w in inner):
             motions.append(Motion(start, end, _stroke_phases([a, *(w.pose for w in inner), b])))
             continue
         phases = []
-        if is_gripper_event(waypoints, start):
+        if is_gripper_event(waypoints, start) or ends_stroke(waypoints, start):
             phases.append(Phase("retreat", vertical_intervals, a, a + [0, 0, rise, 0]))
         phases.append(Phase("free", free_intervals, a, b))
         if is_gripper_event(waypoints, end) or starts_stroke(waypoints, end):

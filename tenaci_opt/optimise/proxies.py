@@ -7,7 +7,7 @@ the FCL check after the solve finds, and the planner grows the spheres and solve
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import product
 
 import numpy as np
@@ -16,6 +16,7 @@ from ..collision import Attachment
 from ..robot_geometry import FINGER_X, FINGER_Y, body_frames
 from ..scene import SceneObject
 
+PEN_TIP_RADIUS = 0.001  # m: the tip's ball
 # (x, y, z, radius) in the link5 frame; y of the fingers is added per opening.
 _FINGER_SPHERES = ((0.040, 0.0087, 0.0, 0.014), (0.060, 0.0087, 0.0, 0.013))
 # The last is joint 4 itself, where the forearm's servo end and the wrist's horn meet: round
@@ -28,15 +29,21 @@ _WRIST_SPHERES = ((0.036, 0.0, 0.009, 0.030), (0.064, 0.042, 0.007, 0.028),
 @dataclass(frozen=True)
 class Spheres:
     """centres (n, 3) in the link5 frame, radii (n,), and which ones belong to the gripper's
-    fingers (they may touch what they grasp)."""
+    fingers (they may touch what they grasp), to the carried object, or are a carried pen's
+    tip (on the paper while drawing, above it by the margin in between)."""
 
     centres: np.ndarray
     radii: np.ndarray
     fingers: np.ndarray  # (n,) bool
     carried: np.ndarray  # (n,) bool: on the carried object
+    pen_tip: np.ndarray | None = None  # (n,) bool; None: no pen
+
+    def __post_init__(self):
+        if self.pen_tip is None:
+            object.__setattr__(self, "pen_tip", np.zeros(len(self.radii), dtype=bool))
 
     def grown(self, by: float) -> Spheres:
-        return Spheres(self.centres, self.radii + by, self.fingers, self.carried)
+        return replace(self, radii=self.radii + by)
 
 
 def sphere_centres(arm, spheres: Spheres, q: np.ndarray, opening: float) -> np.ndarray:
@@ -67,7 +74,15 @@ def gripper_spheres(opening: float, attachment: Attachment | None) -> Spheres:
                 radii.append(float(np.linalg.norm(half / 2)))
                 fingers.append(False)
                 carried.append(True)
-    return Spheres(np.array(centres), np.array(radii), np.array(fingers), np.array(carried))
+    pen_tip = [False] * len(radii)
+    if attachment is not None and attachment.obj.tip is not None:
+        centres.append((attachment.T_link5_object @ np.append(attachment.obj.tip, 1.0))[:3])
+        radii.append(PEN_TIP_RADIUS)
+        fingers.append(False)
+        carried.append(True)
+        pen_tip.append(True)
+    return Spheres(np.array(centres), np.array(radii), np.array(fingers), np.array(carried),
+                   np.array(pen_tip))
 
 
 @dataclass(frozen=True)

@@ -51,16 +51,28 @@ class OptimiserSettings:
     # jerk x k^3 (the same paths, slower); `drawing_tradeoff` lowers it until the servos,
     # as modelled, draw within a tracking bound.
     drawing_pace: float = 1.0
+    # And single strokes at their own pace, by the name of the drawing point each ends on
+    # (`drawing_tradeoff` slows down the strokes the servos, as modelled, draw worst).
+    stroke_paces: tuple[tuple[str, float], ...] = ()
     # fatrop exploits the stages (a Riccati recursion); a motion it fails is solved again
     # with IPOPT, strokes go to IPOPT (`_solvers`), and `solver="ipopt"` uses IPOPT alone
     solver: Solver = "fatrop"
     # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
     # resample of jerk-limited set-points reads up to ~2% high (measured).
     acceleration_headroom: float = 0.97
+    # The same resample reads a velocity that peaks at the bound up to ~1e-5 of it high
+    # (measured: 4.80005 rad/s on 3-star-and-circle's last lift, velocity-bound on joint 4).
+    velocity_headroom: float = 0.999
     # And below the jerk bound: the plan's interpolation between its 10 ms set-points (a
     # cubic spline) reads the jerk up to ~4% high at its switches, which the streamer,
     # keeping the bound, could not follow in one cycle.
     jerk_headroom: float = 0.95
+
+
+def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
+    """The settings for the stroke that ends on the drawing point `name`."""
+    pace = dict(settings.stroke_paces).get(name)
+    return settings if pace is None else replace(settings, drawing_pace=pace)
 
 
 def paced(limits: JointLimits, pace: float) -> JointLimits:
@@ -127,7 +139,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     ends = np.stack([q_start, q_end])
     lower = np.minimum(np.array(limits.lower) + POSITION_INSET, ends.min(axis=0))
     upper = np.maximum(np.array(limits.upper) - POSITION_INSET, ends.max(axis=0))
-    v_max = np.array(limits.velocity)
+    v_max = np.array(limits.velocity) * settings.velocity_headroom
     a_max = np.array(limits.acceleration) * settings.acceleration_headroom
     j_max = np.array(limits.jerk) * settings.jerk_headroom
     q_lo = np.tile(lower[:, None], (1, n_knots))
@@ -165,7 +177,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         link_relief.ravel(order),
         [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
         [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
-         settings.vertical_pitch],
+         _vertical_pitch(spheres, settings)],
         [settings.smoothness],
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
         np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0))])
@@ -183,6 +195,12 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
             break
     Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name)
+
+
+def _vertical_pitch(spheres: Spheres, settings: OptimiserSettings) -> float:
+    """How far the pitch may turn along a vertical leg: a pen's tip, far below the TCP, goes
+    straight up or down only if the pitch keeps the strokes' tolerance."""
+    return settings.tolerance_pitch if spheres.pen_tip.any() else settings.vertical_pitch
 
 
 def _solvers(motion: Motion, settings: OptimiserSettings) -> tuple[Solver, ...]:

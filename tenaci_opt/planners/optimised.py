@@ -30,6 +30,7 @@ from ..optimise.solve import (
     MotionSolution,
     OptimiserSettings,
     corner_knots,
+    for_stroke,
     paced,
     solve_motion,
 )
@@ -172,8 +173,8 @@ class OptimisedPlanner:
                 "status": status, **fields}
 
     def _optimise(self, arm, problem, motion: Motion, q_seed, total, ctx):
-        s = self.settings
         waypoints = problem.waypoints
+        s = for_stroke(self.settings, waypoints[motion.end].name)
         spheres = gripper_spheres(ctx.opening, ctx.attachment)
 
         def sphere_points(q):  # (knots, spheres, 3) world centres along a joint path
@@ -259,8 +260,13 @@ class OptimisedPlanner:
         s = self.settings
         spheres = gripper_spheres(ctx.opening, ctx.attachment)
         ends = sphere_centres(arm, spheres, q_seed[[0, -1]], ctx.opening)
-        retreat, approach = (leg_height(ends[i], spheres.radii, ctx.objects,
-                                        s.margin + s.cushion, s.min_rise, s.rise)
+        clearance = s.margin + s.cushion
+        # a pen's tip on the paper rises until it clears it by the margin
+        tip_bottom = (ends[:, spheres.pen_tip, 2] - spheres.radii[spheres.pen_tip]).min(
+            axis=1, initial=np.inf)
+        retreat, approach = (max(leg_height(ends[i], spheres.radii, ctx.objects, clearance,
+                                            s.min_rise, s.rise),
+                                 min(clearance - tip_bottom[i], s.rise))
                              for i in (0, 1))
         return with_rises(motion, retreat, approach)
 
@@ -298,15 +304,21 @@ class OptimisedPlanner:
     def _floor_mask(motion: Motion, spheres, attachment, floor_touchable: bool) -> np.ndarray:
         """(knots, spheres): 1 where a sphere must clear the floor by the margin. A carried
         object rests near the floor at its grasp and release (vertical legs), and so do the
-        fingers where the grasped object lies on the board itself; a pen writes on the
-        paper (all the way)."""
+        fingers where the grasped object lies on the board itself. A pen writes on the
+        paper: its body's (coarse) spheres may reach the board all the way, its tip on the
+        strokes and the legs onto and off the paper, and between strokes the tip keeps the
+        margin above it."""
         free = np.ones(len(spheres.radii))
         relaxed = np.where(spheres.carried | (spheres.fingers & floor_touchable), 0.0, 1.0)
         pen = attachment is not None and attachment.obj.kind == "pen"
+        tip_above = np.maximum(relaxed, spheres.pen_tip)
         rows = []
         for phase in motion.phases:
-            vertical = phase.kind in ("retreat", "approach")
-            rows.extend([relaxed if (vertical or pen) else free] * phase.intervals)
+            if phase.kind in ("retreat", "approach", "segment"):
+                row = relaxed
+            else:
+                row = tip_above if pen else free
+            rows.extend([row] * phase.intervals)
         rows.append(relaxed if (motion.phases[-1].kind == "approach" or pen) else free)
         rows[0] = relaxed if (motion.phases[0].kind == "retreat" or pen) else rows[0]
         return np.array(rows)

@@ -30,7 +30,9 @@ class PickPen:
             R(W(pose(x, y, grip_z + 0.055, DOWN), "open", 0.3, "pen above", Role.VIA)),
             R(W(pose(x, y, grip_z, DOWN), "hold_pen", 0.12, "pen grip")),
             R(W(pose(x, y, grip_z + 0.055, DOWN), "hold_pen", 0.12, "pen lift", Role.VIA)),
-            R(W(pose(x, y, p.pen_z + p.pen_lift, STRAIGHT), "hold_pen", 0.5, "pen turn down")),
+            # a hint: the gripper may turn on its way to the sheet
+            R(W(pose(x, y, p.pen_z + p.pen_lift, STRAIGHT), "hold_pen", 0.5, "pen turn down",
+                Role.VIA)),
         ]
         return waypoints, world.holding(PEN)
 
@@ -39,7 +41,8 @@ class PickPen:
 class DrawStrokes:
     """Draw strokes with the pen tip on the sheet: lines as direct trajectories (one per
     segment), arcs as grouped waypoints every `arc_step` rad in one spline; the pen is lifted
-    between strokes that do not join, and at the end."""
+    between strokes that do not join, and at the end. The reference's pen-up point between
+    strokes is a hint: how high the pen must lift is the planner's business."""
 
     strokes: tuple[Stroke, ...]
     label: str = "draw"
@@ -56,7 +59,7 @@ class DrawStrokes:
             if tip is None or np.linalg.norm(tip - start) > 1e-6:
                 if tip is not None:
                     waypoints.append(W(pose(*tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
-                                       f"{name} pen up before"))
+                                       f"{name} pen up before", Role.VIA))
                 waypoints.append(W(pose(*start, up_z, STRAIGHT), "hold_pen", p.pen_move_time,
                                    f"{name} above start", Role.VIA))
                 waypoints.append(W(pose(*start, down_z, STRAIGHT), "hold_pen", p.pen_updown_time,
