@@ -27,6 +27,7 @@ from tenaci_opt.streaming import stream_plan
 from tenaci_opt.tracking import (
     INKS,
     DrawingAccuracy,
+    _distance_to_polylines,
     _pen_tip_in_link5,
     drawing_accuracy,
     stop_accuracy,
@@ -55,6 +56,32 @@ def test_the_optimised_strokes_stay_within_their_tolerance(planned, arm):
     accuracy = drawing_accuracy(arm, plan, ideal(plan))
     assert accuracy.samples > 100
     assert accuracy.max_mm <= 0.5 + 78 * 0.002 + 0.01
+
+
+def line_deviation_mm(arm, plan) -> float:
+    """The largest distance (mm) of the planned pen tip from the demo-day pattern's lines AB,
+    BC, CD while it draws them (away from the arc DE)."""
+    lines = np.array([[-0.175, 0.100], [-0.175, 0.200], [-0.125, 0.150], [-0.175, 0.150]])
+    (k,) = [k for k, s in enumerate(plan.stages)
+            if plan.waypoints[s.waypoint].role is Role.PASS_THROUGH]  # the stroke
+    t = np.arange(plan.stage_starts[k], plan.stage_ends[k], 0.001)
+    q = PlanTrajectory.of(plan).state(t)[0]
+    tips = (body_frames(arm, q, 0.0).frames["link5"] @ _pen_tip_in_link5(arm, plan))[:, :2]
+    off_arc = np.abs(np.linalg.norm(tips - [-0.175, 0.175], axis=1) - 0.025) > 1.5e-3
+    distance = _distance_to_polylines(tips, [lines])
+    return float(distance[off_arc & (distance < 1e-3)].max()) * 1000
+
+
+def test_slow_enough_the_lines_between_corners_are_drawn_exactly(planned, arm):
+    """Where moving the set-points onto the lines keeps the limits (here at 0.3 of the pace),
+    the pen draws the lines between the corners it stops at exactly; at full pace it uses
+    its corridor."""
+    fast = planned(DRAWING, "optimised").plan
+    slow_planner = OptimisedPlanner(replace(OptimiserSettings(), drawing_pace=0.3))
+    slow = plan_task(DRAWING, slow_planner, arm).plan
+    assert slow.verification.passed, slow.verification.summary
+    assert line_deviation_mm(arm, slow) < 0.005
+    assert line_deviation_mm(arm, fast) > 0.1
 
 
 # m: the legs' tolerance for the TCP, and 2 mrad of pitch on a 78 mm pen

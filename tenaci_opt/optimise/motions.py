@@ -75,6 +75,10 @@ def starts_stroke(waypoints, index: int) -> bool:
 
 
 SEGMENT_SPACING = 0.01  # m of stroke per interval: the joints' cubics stay near the line
+# Intervals of a segment from rest to rest: one too short for the acceleration bound is
+# fastest as four equal pieces of jerk (+, -, -, +), which three equal ones cannot make
+# (measured on 3-enjoy, whose letters are short segments: 7.77 s with three, 7.37 with four)
+FEWEST_REST = 4
 CORNER = np.radians(20.0)  # a stroke turning more than this at a point stops there
 
 
@@ -87,14 +91,14 @@ def _turn(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
 
 def _stroke_phases(points: list[np.ndarray]) -> tuple[Phase, ...]:
     """One segment phase per pair of drawing points. The pen stops at corners (passing one at
-    speed cuts or overshoots it); a segment that starts and ends at rest needs three
-    intervals at least (constant-jerk pieces cannot go rest to rest in two)."""
+    speed cuts or overshoots it); a segment that starts and ends at rest gets FEWEST_REST
+    intervals at least."""
     corners = [False] + [_turn(a, b, c) > CORNER for a, b, c in
                          zip(points, points[1:], points[2:], strict=False)] + [True]
     phases = []
     for k, (p, q) in enumerate(zip(points, points[1:], strict=False)):
         length = float(np.linalg.norm(q[:3] - p[:3]))
-        fewest = 3 if (k == 0 or corners[k]) and corners[k + 1] else 2
+        fewest = FEWEST_REST if (k == 0 or corners[k]) and corners[k + 1] else 2
         intervals = int(np.clip(np.ceil(length / SEGMENT_SPACING), fewest, 12))
         phases.append(Phase("segment", intervals, p, q, rest_after=corners[k + 1]))
     return tuple(phases)

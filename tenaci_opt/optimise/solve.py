@@ -148,9 +148,12 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     q_lo[:, -1] = q_hi[:, -1] = q_end
     v_lo, v_hi = np.tile(-v_max[:, None], (1, n_knots)), np.tile(v_max[:, None], (1, n_knots))
     a_lo, a_hi = np.tile(-a_max[:, None], (1, n_knots)), np.tile(a_max[:, None], (1, n_knots))
-    rest = [0, n_knots - 1, *corner_knots(motion)]
+    corners = corner_knots(motion)
+    rest = [0, n_knots - 1, *corners]
     for bound in (v_lo, v_hi, a_lo, a_hi):
         bound[:, rest] = 0.0
+    # the corners of a stroke are drawn exactly: the seed is the IK of each there
+    q_lo[:, corners] = q_hi[:, corners] = seed_q[corners].T
     j_lo, j_hi = np.tile(-j_max[:, None], (1, n_int)), np.tile(j_max[:, None], (1, n_int))
     h_hi = np.concatenate([np.full(p.intervals, _longest_interval(p.kind, settings))
                            for p in motion.phases])

@@ -15,6 +15,7 @@ from ..interpolation import sample_times
 from ..optimise.arm_floor import SMOOTHING_ERROR, link_floor_heights
 from ..optimise.legs import leg_height
 from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
+from ..optimise.on_strokes import keeps_limits, onto_strokes
 from ..optimise.proxies import (
     Boxes,
     floor_relief,
@@ -29,7 +30,6 @@ from ..optimise.seed import seed_derivatives, seed_durations, seed_path
 from ..optimise.solve import (
     MotionSolution,
     OptimiserSettings,
-    corner_knots,
     for_stroke,
     paced,
     solve_motion,
@@ -89,16 +89,20 @@ class OptimisedPlanner:
                 stages.extend(st for st in fallback_plan.stages
                               if motion.start < st.waypoint <= motion.end)
                 continue
+            # every period, and the end (the stop). Not the instants the pen rests at a
+            # stroke's corners: a set-point off the period's grid makes the set-points' finite
+            # differences read the jerk high (9% on 3-enjoy's letters), and the spline through
+            # the grid keeps the corners anyway (the strokes' tolerance test)
             times = sample_times(solution.duration, problem.period)
-            # and where the arm rests inside the motion (a stroke's corners), so that the
-            # set-points keep the stop
-            rests = np.concatenate([[0.0], np.cumsum(solution.h)])[corner_knots(motion)]
-            times = np.union1d(np.append(times, [solution.duration, *rests]), [])
+            times = np.union1d(np.append(times, [solution.duration]), [])
             times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
-            stages.append(Stage(t=times, q=solution.sample(times),
-                                gripper=waypoints[motion.end].gripper,
-                                interpolation="optimised", name=waypoints[motion.end].name,
-                                waypoint=motion.end))
+            stage = Stage(t=times, q=solution.sample(times),
+                          gripper=waypoints[motion.end].gripper, interpolation="optimised",
+                          name=waypoints[motion.end].name, waypoint=motion.end)
+            exact = replace(stage, q=onto_strokes(arm, motion, solution.h, times, stage.q))
+            if keeps_limits(exact, arm.limits, s.acceleration_headroom, s.jerk_headroom):
+                stage = exact
+            stages.append(stage)
         fallbacks = [e for e in report if e["status"] == "fallback"]
         settings = {**problem.settings, "period": problem.period,
                     "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
