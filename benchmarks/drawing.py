@@ -89,7 +89,7 @@ def main() -> None:
                 print(f"  fastest optimised within rms {bound.rms_mm:.3f} / max "
                       f"{bound.max_mm:.3f} mm: {best.task_time:.2f} s ({best.setting}; rms "
                       f"{best.rms_mm:.3f}, max {best.max_mm:.3f}); / baseline's time for "
-                      f"the 27 s accuracy: {ratio:.2f}")
+                      f"the 27 s accuracy: {ratio:.3f} (goal <= 1/3)")
             except TrackingBoundError as exc:
                 print(f"  within rms {bound.rms_mm:.3f} / max {bound.max_mm:.3f} mm: {exc}")
         print()
