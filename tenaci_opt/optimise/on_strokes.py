@@ -30,12 +30,11 @@ def phase_of_times(motion: Motion, h: np.ndarray, times: np.ndarray) -> np.ndarr
 
 
 def straight_between_stops(motion: Motion) -> np.ndarray:
-    """(phases,) True for a segment that starts and ends at rest."""
-    at_rest = [True] + [p.rest_after for p in motion.phases[:-1]]
-    return np.array([p.kind == "segment" and rests and (p.rest_after or last)
-                     for p, rests, last in zip(motion.phases, at_rest,
-                                               [False] * (len(motion.phases) - 1) + [True],
-                                               strict=True)])
+    """(phases,) True for a segment that starts and ends at rest (a motion starts and ends
+    at rest; inside it, a phase with `rest_after` ends at a corner)."""
+    rests = [p.rest_after for p in motion.phases[:-1]]
+    return np.array([p.kind == "segment" and starts and ends for p, starts, ends
+                     in zip(motion.phases, [True, *rests], [*rests, True], strict=True)])
 
 
 def onto_strokes(arm: Arm, motion: Motion, h: np.ndarray, times: np.ndarray,
@@ -46,8 +45,8 @@ def onto_strokes(arm: Arm, motion: Motion, h: np.ndarray, times: np.ndarray,
     moved = straight_between_stops(motion)[phase]
     if not moved.any():
         return q
-    start = np.stack([motion.phases[i].start_pose for i in phase[moved]])
-    end = np.stack([motion.phases[i].end_pose for i in phase[moved]])
+    start = np.stack([p.start_pose for p in motion.phases])[phase[moved]]
+    end = np.stack([p.end_pose for p in motion.phases])[phase[moved]]
     pose = arm.pose(q[moved])
     along = end[:, :3] - start[:, :3]
     length2 = np.maximum((along**2).sum(axis=1), 1e-18)
