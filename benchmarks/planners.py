@@ -163,8 +163,9 @@ def main() -> None:
             if stage.interpolation != "optimised" or stage.duration < 1e-6 or \
                     np.ptp(stage.q, axis=0).max() < 1e-6:
                 continue
-            bound = max(toppra_duration(stage.q, arm.limits),
-                        ruckig_duration(stage.q[0], stage.q[-1], arm.limits))
+            # TOPP-RA finds nothing on some very short strokes (nan): ruckig's bound alone
+            bound = float(np.fmax(toppra_duration(stage.q, arm.limits),
+                                  ruckig_duration(stage.q[0], stage.q[-1], arm.limits)))
             ratios.append(stage.duration / bound)
         all_solves += solves
         all_ratios += ratios
