@@ -89,20 +89,7 @@ class OptimisedPlanner:
                 stages.extend(st for st in fallback_plan.stages
                               if motion.start < st.waypoint <= motion.end)
                 continue
-            # every period, and the end (the stop). Not the instants the pen rests at a
-            # stroke's corners: a set-point off the period's grid makes the set-points' finite
-            # differences read the jerk high (9% on 3-enjoy's letters), and the spline through
-            # the grid keeps the corners anyway (the strokes' tolerance test)
-            times = sample_times(solution.duration, problem.period)
-            times = np.union1d(np.append(times, [solution.duration]), [])
-            times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
-            stage = Stage(t=times, q=solution.sample(times),
-                          gripper=waypoints[motion.end].gripper, interpolation="optimised",
-                          name=waypoints[motion.end].name, waypoint=motion.end)
-            exact = replace(stage, q=onto_strokes(arm, motion, solution.h, times, stage.q))
-            if keeps_limits(exact, arm.limits, s.acceleration_headroom, s.jerk_headroom):
-                stage = exact
-            stages.append(stage)
+            stages.append(self._stage(arm, motion, solution, waypoints, problem.period))
         fallbacks = [e for e in report if e["status"] == "fallback"]
         settings = {**problem.settings, "period": problem.period,
                     "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
@@ -112,6 +99,28 @@ class OptimisedPlanner:
         return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
 
     # -- pieces -------------------------------------------------------------------------
+
+    def _stage(self, arm, motion: Motion, solution: MotionSolution, waypoints,
+               period: float) -> Stage:
+        """The solved motion as set-points, every period and at the end (the stop). Not at the
+        instants the pen rests at a stroke's corners: a set-point off the period's grid makes
+        the set-points' finite differences read the jerk high (9% on 3-enjoy's letters), and
+        the spline through the grid keeps the corners anyway (the strokes' tolerance test).
+        The lines between corners put exactly onto them where that keeps the limits."""
+        s = self.settings
+        times = sample_times(solution.duration, period)
+        times = np.union1d(np.append(times, [solution.duration]), [])
+        times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
+        stage = Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
+                      interpolation="optimised", name=waypoints[motion.end].name,
+                      waypoint=motion.end)
+        on_lines = onto_strokes(arm, motion, solution.h, times, stage.q)
+        if on_lines is stage.q:
+            return stage
+        exact = replace(stage, q=on_lines)
+        if keeps_limits(exact, arm.limits, s.acceleration_headroom, s.jerk_headroom):
+            return exact
+        return stage
 
     def _contexts(self, arm, waypoints, motions: list[Motion], stop_q, scene) -> list:
         """The world at each motion (what is carried, what may be touched), from a plan that
