@@ -91,11 +91,12 @@ STRAIGHT = 0.5e-3 + 0.078 * 0.002 + 1e-6
 def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_higher(
         planned, arm):
     """The reference lifts the pen 50 mm between strokes and stops up there; the optimiser
-    rests on a stroke's last point, lifts the pen straight up until its tip clears the paper
-    by the margin, and lands it straight down on the next stroke without stopping."""
+    rests on a stroke's last point, lifts the pen 2 mm straight up, and on its way to the next
+    stroke takes the tip to the margin above the paper, then lands it straight down there
+    without having stopped."""
     plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
     assert plan.verification.passed, plan.verification.summary
-    margin = OptimiserSettings().margin
+    settings = OptimiserSettings()
     tip_local = _pen_tip_in_link5(arm, plan)
     lifts = [after for before, after in zip(plan.stages, plan.stages[1:], strict=False)
              if ends_stroke(plan.waypoints, before.waypoint)]
@@ -111,9 +112,9 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
             to_end = np.linalg.norm(tip[:, :2] - tip[-1, :2], axis=1)
             landing = np.arange(len(tip)) > len(tip) - 1 - np.argmax(~inking[::-1])
             assert to_end[landing].max(initial=0.0) <= STRAIGHT  # down
-            travelling = (from_start > 1e-3) & (to_end > 1e-3)
-            assert travelling.any() and tip[travelling, 2].min() >= margin
-            assert tip[:, 2].max() < BaselineParams().pen_lift / 2  # not the 50 mm
+            travelling = (from_start > 1e-3) & (to_end > 1e-3)  # off the legs
+            assert travelling.any() and tip[travelling, 2].min() >= settings.pen_leg
+            assert settings.margin <= tip[:, 2].max() < BaselineParams().pen_lift / 2
 
 
 def test_the_modelled_servos_draw_worse_than_the_plan_and_better_when_slower(planned, arm):

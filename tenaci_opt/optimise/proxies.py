@@ -17,6 +17,8 @@ from ..robot_geometry import FINGER_X, FINGER_Y, body_frames
 from ..scene import SceneObject
 
 PEN_TIP_RADIUS = 0.001  # m: the tip's ball
+PEN_TIP_RAMP = 4  # knots of a transfer over which the tip's height above the paper rises to
+# the margin (at a 16-interval transfer's second knot 2.4 mm, then 3.7, 5.1, 6.5)
 # (x, y, z, radius) in the link5 frame; y of the fingers is added per opening.
 _FINGER_SPHERES = ((0.040, 0.0087, 0.0, 0.014), (0.060, 0.0087, 0.0, 0.013))
 # The last is joint 4 itself, where the forearm's servo end and the wrist's horn meet: round
@@ -200,4 +202,12 @@ def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, m
     where the mask (1: must clear the floor) frees it, and near a stop what the stop lacks (a
     straight grip 29 mm above the board leaves the joint-4 sphere less than the margin)."""
     relief = stop_relief(points[..., 2] - spheres.radii[None], margin, anchor)
+    # a pen's tip leaves the paper on a short straight leg and reaches the margin above it
+    # over the transfer's first knots (and comes down the same way): a pen plotter's lift
+    near_stop = np.flatnonzero(anchor >= 0)
+    if spheres.pen_tip.any() and near_stop.size:
+        knots = np.arange(len(anchor))
+        away = np.abs(knots[:, None] - near_stop[None]).min(axis=1)
+        ramp = margin * np.clip(1.0 - away / PEN_TIP_RAMP, 0.0, 1.0)
+        relief[:, spheres.pen_tip] = np.maximum(relief[:, spheres.pen_tip], ramp[:, None])
     return np.where(floor_mask > 0, relief, RELIEVED)

@@ -40,6 +40,9 @@ class OptimiserSettings:
     # needs (`legs`), within these
     min_rise: float = 0.005
     rise: float = 0.03
+    # m a pen goes straight up off the paper and down onto it, clear of the ink (a tip within
+    # 0.5 mm of the paper marks it)
+    pen_leg: float = 0.002
     smoothness: float = 0.01  # weight of the integrated squared (normalised) jerk
     free_intervals: int = 16
     vertical_intervals: int = 4

@@ -17,6 +17,7 @@ from ..optimise.legs import leg_height
 from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
 from ..optimise.on_strokes import keeps_limits, onto_strokes
 from ..optimise.proxies import (
+    PEN_TIP_RADIUS,
     Boxes,
     floor_relief,
     gripper_spheres,
@@ -273,13 +274,13 @@ class OptimisedPlanner:
         s = self.settings
         spheres = gripper_spheres(ctx.opening, ctx.attachment)
         ends = sphere_centres(arm, spheres, q_seed[[0, -1]], ctx.opening)
-        clearance = s.margin + s.cushion
-        # a pen's tip on the paper rises until it clears it by the margin
-        tip_bottom = (ends[:, spheres.pen_tip, 2] - spheres.radii[spheres.pen_tip]).min(
-            axis=1, initial=np.inf)
-        retreat, approach = (max(leg_height(ends[i], spheres.radii, ctx.objects, clearance,
-                                            s.min_rise, s.rise),
-                                 min(clearance - tip_bottom[i], s.rise))
+        # a pen's tip on the paper leaves it straight up by `pen_leg` (the transfer's tip
+        # clearance then rises to the margin, `floor_relief`)
+        on_paper = (ends[:, spheres.pen_tip, 2] - spheres.radii[spheres.pen_tip]).min(
+            axis=1, initial=np.inf) < PEN_TIP_RADIUS
+        retreat, approach = (s.pen_leg if on_paper[i] else
+                             leg_height(ends[i], spheres.radii, ctx.objects,
+                                        s.margin + s.cushion, s.min_rise, s.rise)
                              for i in (0, 1))
         return with_rises(motion, retreat, approach)
 
