@@ -85,8 +85,11 @@ def optimised_point(task: str | Path, arm: Arm, pace: float = 1.0,
     return _optimised(task, arm, pace, params, stream, corridor_mm, stroke_paces)[0]
 
 
-def _optimised(task, arm, pace, params, stream, corridor_mm, stroke_paces):
-    """The point, and the accuracy of each stroke."""
+def _optimised(task: str | Path, arm: Arm, pace: float, params: ServoParams | None,
+               stream: StreamSettings | None, corridor_mm: float | None,
+               stroke_paces: dict[str, float] | None
+               ) -> tuple[TradeoffPoint, dict[str, DrawingAccuracy]]:
+    """The point, and the accuracy of each stroke (`stroke_accuracy`)."""
     params = params or ServoParams()
     stroke_paces = dict(stroke_paces or {})
     settings = replace(OptimiserSettings(), drawing_pace=pace,

@@ -109,8 +109,7 @@ class OptimisedPlanner:
         the spline through the grid keeps the corners anyway (the strokes' tolerance test).
         The lines between corners put exactly onto them where that keeps the limits."""
         s = self.settings
-        times = sample_times(solution.duration, period)
-        times = np.union1d(np.append(times, [solution.duration]), [])
+        times = np.unique(np.append(sample_times(solution.duration, period), solution.duration))
         times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
         stage = Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
                       interpolation="optimised", name=waypoints[motion.end].name,
