@@ -17,6 +17,10 @@ jerk-limited optimum when no path constraint is in the way.
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -27,6 +31,38 @@ from tenaci_opt import Arm
 from tenaci_opt.pipeline import plan_task
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
+
+
+STACK_TIMING = """
+import sys, time
+from tenaci_opt import Arm
+from tenaci_opt.pipeline import plan_task
+arm = Arm.default()
+started = time.perf_counter()
+plan_task(sys.argv[1], "optimised", arm)
+first = time.perf_counter() - started
+started = time.perf_counter()
+plan_task(sys.argv[1], "optimised", arm)
+print(first, time.perf_counter() - started)
+"""
+
+
+def stack_timings(stack: Path) -> None:
+    """The stack task planned and verified in new processes: the first with an empty compiler
+    cache (a machine's first plan: every knot function compiled), the second with it filled
+    (any later process), each then planned again in the same process (its NLPs built)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "TENACI_OPT_CACHE": cache}
+        runs = []
+        for _ in range(2):
+            out = subprocess.run([sys.executable, "-c", STACK_TIMING, str(stack)], env=env,
+                                 capture_output=True, text=True, check=True).stdout
+            runs.append([float(v) for v in out.split()])
+    (empty, again_empty), (cached, again_cached) = runs
+    print(f"stack task (2c-demo-day), plan + verify in a new process: {empty:.2f} s with "
+          f"nothing compiled yet (a machine's first plan), {cached:.2f} s with the compiled "
+          f"functions cached (goal < 3 s); planned again in the same process: "
+          f"{again_cached:.2f} s (and {again_empty:.2f})\n")
 
 
 def toppra_duration(q: np.ndarray, limits) -> float:
@@ -135,17 +171,7 @@ def main() -> None:
 
     stack = TASKS / "2c-demo-day.toml"
     if stack in paths:
-        from tenaci_opt.optimise.transcription import build_nlp
-
-        build_nlp.cache_clear()
-        started = time.perf_counter()
-        plan_task(stack, "optimised", arm)
-        cold = time.perf_counter() - started
-        started = time.perf_counter()
-        plan_task(stack, "optimised", arm)
-        warm = time.perf_counter() - started
-        print(f"stack task (2c-demo-day), plan + verify: {cold:.2f} s with every NLP built "
-              f"(cold), {warm:.2f} s with them built (warm); goal < 3 s\n")
+        stack_timings(stack)
 
     print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'transit mm':>12}"
           f"{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}{'fallbk':>7}"

@@ -6,9 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tenaci_opt.optimise.knot_functions import box_distance_expr, link5_expr, tcp_expr
 from tenaci_opt.optimise.motions import split_motions
 from tenaci_opt.optimise.solve import OptimiserSettings
-from tenaci_opt.optimise.transcription import _box_distance, _link5_expr, _tcp_expr
 from tenaci_opt.planners import PlanningProblem
 from tenaci_opt.planners.optimised import OptimisedPlanner
 from tenaci_opt.program.tasks import build_program, task_scene
@@ -57,23 +57,23 @@ def test_constraint_gradients_match_finite_differences(arm):
     centre, half, yaw = np.array([0.1, 0.15, 0.01]), np.array([0.02, 0.015, 0.01]), 0.7
     for _ in range(5):
         q = rng.uniform(np.array(arm.limits.lower) * 0.7, np.array(arm.limits.upper) * 0.7)
-        jacobian_check(lambda v: _tcp_expr(arm, v), q)
+        jacobian_check(lambda v: tcp_expr(arm, v), q)
         sphere = np.array([0.14, 0.02, 0.0])
 
         def clearance(v, sphere=sphere):
-            frame = _link5_expr(arm, v)
+            frame = link5_expr(arm, v)
             point = ca.mtimes(frame[:3, :3], ca.DM(sphere)) + frame[:3, 3]
-            return _box_distance(point, ca.DM(centre), ca.DM(half), yaw)
+            return box_distance_expr(point, ca.DM(centre), ca.DM(half), yaw)
 
         jacobian_check(clearance, q)
     # the box distance is the true distance outside the box
     point = np.array([0.2, 0.3, 0.05])
-    d = float(_box_distance(ca.DM(point), ca.DM(centre), ca.DM(half), 0.0))
+    d = float(box_distance_expr(ca.DM(point), ca.DM(centre), ca.DM(half), 0.0))
     assert d == pytest.approx(np.linalg.norm(np.maximum(np.abs(point - centre) - half, 0)),
                               abs=1e-4)
     # and the symbolic link5 frame is the collision geometry's link5 frame
     q_sym = ca.SX.sym("q", 4)
-    link5 = ca.Function("link5", [q_sym], [_link5_expr(arm, q_sym)])
+    link5 = ca.Function("link5", [q_sym], [link5_expr(arm, q_sym)])
     q = np.array([0.3, -0.2, 0.5, 0.4])
     np.testing.assert_allclose(np.array(link5(q)), body_frames(arm, q, 0.0).frames["link5"],
                                atol=1e-12)

@@ -109,8 +109,12 @@ class MotionSolution:
         starts = np.concatenate([[0.0], np.cumsum(self.h)[:-1]])
         k = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(self.h) - 1)
         tau = (times - starts[k])[:, None]
-        return (self.knots_q[k] + self.knots_v[k] * tau + self.knots_a[k] * tau**2 / 2
-                + self.jerk[k] * tau**3 / 6)
+        q = (self.knots_q[k] + self.knots_v[k] * tau + self.knots_a[k] * tau**2 / 2
+             + self.jerk[k] * tau**3 / 6)
+        # the stop itself, not the last cubic's end (the dynamics hold to ~1e-8 rad): a
+        # gripper touching the board there can read as deep in it to FCL at 1e-8 off
+        q[times >= self.duration] = self.knots_q[-1]
+        return q
 
 
 def corner_knots(motion: Motion) -> list[int]:
@@ -180,8 +184,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
         boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
         boxes.yaws[pairs.box], pairs.relief.ravel(order), floor_relief.ravel(order),
-        link_relief.ravel(order),
-        [v_max.min(), a_max.min(), j_max.min()], v_max, [settings.margin + settings.cushion],
+        link_relief.ravel(order), [settings.margin + settings.cushion],
+        [v_max.min(), a_max.min(), j_max.min()], v_max,
         [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
          _vertical_pitch(spheres, settings)],
         [settings.smoothness],

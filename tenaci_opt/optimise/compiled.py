@@ -1,0 +1,100 @@
+"""Small CasADi functions compiled to C where a C compiler is at hand, through ccache so that
+a new process finds what an earlier one compiled.
+
+The knot functions' derivatives (what the solvers evaluate every iteration) run about 4.5
+times as fast compiled with -O1 as in CasADi's SX virtual machine (-O2 is no faster, -O0
+3 times slower than -O1; measured on a 25-knot motion's Hessian). Compiling them takes a few
+seconds each, once per machine: ccache keeps the objects (in `cache_dir()`), keyed by the
+generated source, which CasADi writes the same way every time.
+
+Without a compiler (or with TENACI_OPT_COMPILE=0) the functions stay CasADi's own: the same
+results, slower.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shlex
+import shutil
+import sys
+import tempfile
+from contextlib import contextmanager
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+
+FLAGS = ["-O1"]
+
+
+def cache_dir() -> Path:
+    """Where compiled objects are kept: $TENACI_OPT_CACHE, else the user's cache folder."""
+    if os.environ.get("TENACI_OPT_CACHE"):
+        return Path(os.environ["TENACI_OPT_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "tenaci-opt"
+
+
+@cache
+def compiler() -> str | None:
+    """The shell command that compiles one C file, or None: compile nothing."""
+    if os.environ.get("TENACI_OPT_COMPILE") == "0":
+        return None
+    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        return None
+    # the ccache wheel puts its program beside this interpreter (a venv not activated
+    # keeps it off PATH)
+    beside = Path(sys.executable).with_name("ccache")
+    ccache = str(beside) if beside.exists() else shutil.which("ccache")
+    if ccache is None:
+        return shlex.quote(cc)
+    # the sources sit in a scratch folder of each process's own: paths relative to it, and
+    # the folder left out of the key, so that the next process finds the objects
+    settings = {"CCACHE_DIR": str(cache_dir() / "ccache"), "CCACHE_BASEDIR": _scratch(),
+                "CCACHE_NOHASHDIR": "1"}
+    assignments = " ".join(f"{key}={shlex.quote(value)}" for key, value in settings.items())
+    return f"{assignments} {shlex.quote(ccache)} {shlex.quote(cc)}"
+
+
+def function(name: str, inputs: list, outputs: list) -> ca.Function:
+    """A CasADi function, compiled (with every derivative CasADi later makes of it) if a
+    compiler is at hand. `name` must be a C identifier."""
+    command = compiler()
+    if command is None:
+        return ca.Function(name, inputs, outputs)
+    options = {"jit": True, "jit_name": name, "jit_temp_suffix": False, "jit_cleanup": False,
+               "compiler": "shell",
+               # the scratch folder goes when this process ends, files and all
+               "jit_options": {"flags": FLAGS, "compiler": command, "verbose": False,
+                               "cleanup": False}}
+    linker = shutil.which("ld")
+    if linker is not None:  # ld itself: 3 ms a library where the gcc driver takes 14
+        options["jit_options"]["linker"] = shlex.quote(linker)
+    with compiling():
+        return ca.Function(name, inputs, outputs, options)
+
+
+@contextmanager
+def compiling():
+    """CasADi writes the source of a function it compiles into the working directory, under
+    the function's name (derivatives too, when a solver is built from them): a directory of
+    this process's own meanwhile, so that nothing lands in the user's and two processes
+    compiling the same function do not write the same file."""
+    if compiler() is None:
+        yield
+        return
+    before = os.getcwd()
+    os.chdir(_scratch())
+    try:
+        yield
+    finally:
+        os.chdir(before)
+
+
+@cache
+def _scratch() -> str:
+    folder = tempfile.mkdtemp(prefix="tenaci-opt-compile-")
+    atexit.register(shutil.rmtree, folder, True)
+    return folder

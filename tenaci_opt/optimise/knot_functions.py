@@ -1,0 +1,231 @@
+"""The motion NLP's constraints at one knot, as small CasADi functions (SX inside).
+
+A knot's constraints depend on its role (whether an interval follows it, whether a phase ends
+there, which phases it belongs to), never on where in the motion it sits, and its clearance
+constraints only on how many spheres and sphere-box pairs there are. So a few dozen small
+functions serve every knot of every motion: their derivatives are built once (not once per
+motion structure, as one expanded graph of a whole motion needs), and they are small enough
+to compile to C quickly (`compiled`), once per machine.
+
+Measured on a 25-knot motion: the Hessian of the Lagrangian 4x as fast as the one expanded
+graph's (compiled), building a solver 0.05 s instead of 0.5. Finer pieces cost more than
+they save: one function per sphere-box pair, mapped, made the Hessian 4x slower again (the
+chain through the link5 frame between two functions, differentiated twice in MX).
+
+Units: a knot's variables come in the solver's units (`UNITS`); everything else is physical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ..arm import Arm
+from ..robot_geometry import LINK_FROM_DH
+from .arm_floor import SOLIDS, link_floor_heights_symbolic
+from .compiled import function
+from .layout import CONTROL, STATE
+
+# The solver works on decision variables divided by these (rad, rad/s, rad/s^2, rad/s^3, s):
+# raw jerks in the hundreds next to durations in hundredths make IPOPT's steps badly scaled.
+UNITS = {"q": 1.0, "v": 5.0, "a": 30.0, "j": 600.0, "h": 0.05}
+STATE_UNITS = np.concatenate([np.full(4, UNITS["q"]), np.full(4, UNITS["v"]),
+                              np.full(4, UNITS["a"]), [UNITS["h"]]])
+CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
+# What the knot functions read besides a knot's own variables and its phases' anchors:
+# velocity, acceleration, jerk bounds of the tightest joint (3); each joint's velocity bound
+# (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
+# smoothness weight (1); lower and upper joint limits halfway between knots (8).
+GLOBALS = 20
+
+
+@dataclass(frozen=True)
+class PhaseAtKnot:
+    kind: str  # "free", "retreat", "approach" or "segment"
+    first: bool  # the knot is the phase's first
+    last: bool  # ... or its last
+
+
+@dataclass(frozen=True)
+class KnotRole:
+    """What decides a knot's constraints."""
+
+    interval: bool  # an interval follows (every knot but the motion's last)
+    same_phase: bool  # that interval is in the same phase as the one before (equal durations)
+    phase_ends: bool  # the interval before ends a phase here (or the motion)
+    phases: tuple[PhaseAtKnot, ...]  # the phases the knot belongs to (one, or two at a seam)
+
+
+@dataclass(frozen=True, eq=False)
+class KnotFunction:
+    """A CasADi function and the bounds of the constraints it returns."""
+
+    function: ca.Function
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+def tcp_expr(arm: Arm, q):
+    (frame,) = arm.link_frames_symbolic(q)[-1:]
+    return ca.vertcat(frame[0, 3], frame[1, 3], frame[2, 3], -(q[1] + q[2] + q[3]))
+
+
+def link5_expr(arm: Arm, q):
+    index, fixed = LINK_FROM_DH["link5"]
+    return ca.mtimes(arm.link_frames_symbolic(q)[index], ca.DM(fixed))
+
+
+def box_distance_expr(p, centre, half, yaw):
+    """Signed distance (1, n) from points p (3, n) to oriented boxes (centres and half extents
+    (3, n), yaw about z (n,)), column by column; smooth outside."""
+    c, s = ca.reshape(ca.cos(yaw), 1, -1), ca.reshape(ca.sin(yaw), 1, -1)
+    d = p - centre
+    local = ca.vertcat(c * d[0, :] + s * d[1, :], -s * d[0, :] + c * d[1, :], d[2, :])
+    excess = ca.fabs(local) - half
+    outside = ca.sqrt(ca.sum1(ca.fmax(excess, 0) ** 2) + 1e-10)
+    inside = ca.fmin(ca.fmax(ca.fmax(excess[0, :], excess[1, :]), excess[2, :]), 0)
+    return outside + inside
+
+
+class _Constraints:
+    """Constraint expressions with their bounds, in the order added."""
+
+    def __init__(self):
+        self.exprs, self.lower, self.upper = [], [], []
+
+    def add(self, expr, low, high):
+        self.exprs.append(expr)
+        self.lower += [low] * expr.numel()
+        self.upper += [high] * expr.numel()
+
+    def within(self, expr, tol):
+        """|expr| <= tol, for a tolerance that is a parameter (bounds must be numbers)."""
+        self.add(expr - tol, -ca.inf, 0)
+        self.add(-expr - tol, -ca.inf, 0)
+
+    def function(self, name: str, inputs: list, before: list, after: list) -> KnotFunction:
+        """A function of `inputs` returning `before`, the constraints, then `after`."""
+        constraints = ca.vertcat(*self.exprs) if self.exprs else ca.SX(0, 1)
+        return KnotFunction(function(name, inputs, [*before, constraints, *after]),
+                            np.array(self.lower, float), np.array(self.upper, float))
+
+
+@cache
+def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> KnotFunction:
+    """(z, globals) -> (the next state in solver units, constraints, q halfway through the
+    interval, cost); z is the knot's state, and its interval's control if one follows (else
+    the next state and q halfway are empty and the cost is 0)."""
+    size = STATE + (CONTROL if interval else 0)
+    z = ca.SX.sym("z", size)
+    globals_ = ca.SX.sym("globals", GLOBALS)
+    physical = z * ca.DM(np.concatenate([STATE_UNITS, CONTROL_UNITS])[:size])
+    q, v, a, s_prev = physical[0:4], physical[4:8], physical[8:12], physical[12]
+    jerk_max, v_max, weight, q_limits = globals_[2], globals_[3:7], globals_[11], globals_[12:20]
+    out = _Constraints()
+
+    def velocity_with_bulge(h):
+        """|v| at the knot plus the bulge of an interval of duration h touching it."""
+        bulge = jerk_max * h ** 2 / 8
+        out.add(v + bulge - v_max, -ca.inf, 0)
+        out.add(-v + bulge - v_max, -ca.inf, 0)
+
+    after, halfway, cost = ca.SX(0, 1), ca.SX(0, 1), ca.SX(0)
+    if interval:
+        j, h = physical[13:17], physical[17]
+        after = ca.vertcat(q + v * h + a * h**2 / 2 + j * h**3 / 6, v + a * h + j * h**2 / 2,
+                           a + j * h, h) / ca.DM(STATE_UNITS)
+        if same_phase:
+            out.add(h - s_prev, 0, 0)  # one duration per phase
+        # halfway through (from the exact cubic), within the limits themselves: the knots
+        # keep the inset, but not where a stop is nearer a limit than that, and then the
+        # cubic can bulge
+        halfway = q + v * h / 2 + a * h**2 / 8 + j * h**3 / 48
+        out.add(halfway - q_limits[4:], -ca.inf, 0)
+        out.add(q_limits[:4] - halfway, -ca.inf, 0)
+        velocity_with_bulge(h)
+        cost = h + weight * ca.sumsqr(j) * h / jerk_max**2
+    if phase_ends:
+        velocity_with_bulge(s_prev)  # the interval before ends here, in its phase
+    name = "dynamics_" + "".join(str(int(f)) for f in (interval, same_phase, phase_ends))
+    return out.function(name, [z, globals_], [after], [halfway, cost])
+
+
+@cache
+def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
+    """(q, q halfway through the interval after, the phase's anchors (8: start and end pose),
+    globals) -> the phase's path constraints at the knot; None for a free phase."""
+    q, halfway = ca.SX.sym("q", 4), ca.SX.sym("halfway", 4)
+    anchors, globals_ = ca.SX.sym("anchors", 8), ca.SX.sym("globals", GLOBALS)
+    start, end, tolerance = anchors[:4], anchors[4:], globals_[7:11]
+    out = _Constraints()
+    pose = tcp_expr(arm, q)
+    poses = [pose]
+    if phase.kind == "segment" and not phase.last:
+        poses.append(tcp_expr(arm, halfway))
+    for at in poses:
+        _path(out, phase.kind, at, start, end, tolerance)
+    if phase.kind == "retreat" and phase.last:  # the leg ends at its height above its stop
+        out.add(pose[2] - end[2], 0, ca.inf)
+    elif phase.kind == "approach" and phase.first:  # the approach starts at its height
+        out.add(pose[2] - start[2], 0, ca.inf)
+    if not out.exprs:
+        return None
+    name = f"path_{phase.kind}{int(phase.first)}{int(phase.last)}"
+    return out.function(name, [q, halfway, anchors, globals_], [], [])
+
+
+def _path(out: _Constraints, kind: str, pose, start, end, tolerance) -> None:
+    """The path constraints of a phase of `kind` at a TCP pose (x, y, z, pitch)."""
+    if kind in ("retreat", "approach"):
+        # straight up from (down to) the stop: its x, y and pitch all the way
+        out.within(pose[0:2] - start[0:2], tolerance[0])
+        stop = start if kind == "retreat" else end
+        out.within(pose[3] - stop[3], tolerance[3])
+    elif kind == "segment":
+        along = end[0:3] - start[0:3]
+        length = ca.sqrt(ca.sumsqr(along) + 1e-12)
+        u = along / length
+        rel = pose[0:3] - start[0:3]
+        s = ca.dot(rel, u)
+        # in units of the tolerance: squared metres are far below IPOPT's violation
+        # tolerance, which would let the pen wander
+        out.add(ca.sumsqr(rel - s * u) / tolerance[1] ** 2 - 1, -ca.inf, 0)
+        out.add(s / tolerance[1] + 1, 0, ca.inf)
+        out.add((s - length) / tolerance[1] - 1, -ca.inf, 0)
+        out.within(pose[3] - start[3], tolerance[2])
+
+
+# What the clearance function reads besides q: sphere centres (3, S) in the link5 frame and
+# radii (S,); per pair its sphere's centre (3, P) and radius (P,), its box's centre, half
+# extents (3, P) and yaw (P,); this knot's reliefs of the pairs (P,), the spheres' floor (S,)
+# and the links' floor (links,); the margin.
+def clearance_parameters(spheres: int, pairs: int) -> int:
+    return 5 * spheres + 12 * pairs + len(SOLIDS) + 1
+
+
+@cache
+def clearance_function(arm: Arm, spheres: int, pairs: int) -> ca.Function:
+    """(q, parameters) -> the upper arm's and forearm's solids, every sphere and the near
+    sphere-box pairs, each to the floor or its box, less the margin (must be >= 0)."""
+    S, P, L = spheres, pairs, len(SOLIDS)
+    q = ca.SX.sym("q", 4)
+    par = ca.SX.sym("clearance", clearance_parameters(S, P))
+    parts, at = [], 0
+    for size in (3 * S, S, 3 * P, P, 3 * P, 3 * P, P, P, S, L, 1):
+        parts.append(par[at:at + size])
+        at += size
+    centres, radii, pair_centre, pair_radius, box_c, box_h, box_yaw, relief, floor, link, \
+        margin = parts
+    centres, pair_centre = ca.reshape(centres, 3, S), ca.reshape(pair_centre, 3, P)
+    box_c, box_h = ca.reshape(box_c, 3, P), ca.reshape(box_h, 3, P)
+    frame = link5_expr(arm, q)
+    world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, S)
+    pair_world = ca.mtimes(frame[:3, :3], pair_centre) + ca.repmat(frame[:3, 3], 1, P)
+    d = box_distance_expr(pair_world, box_c, box_h, box_yaw).T
+    g = ca.vertcat(link_floor_heights_symbolic(arm, q) - margin + link,
+                   world[2, :].T - radii - margin + floor,
+                   d - pair_radius - margin + relief)
+    return function(f"clearance_{S}_{P}", [q, par], [g])

@@ -1,0 +1,111 @@
+"""The knot functions compiled to C: the same values and derivatives as CasADi's own, nothing
+written where the user works, and a second process served from the compiler cache."""
+
+import os
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tenaci_opt import Arm
+from tenaci_opt.optimise import compiled
+from tenaci_opt.optimise.knot_functions import (
+    GLOBALS,
+    PhaseAtKnot,
+    clearance_function,
+    dynamics_function,
+    path_function,
+)
+
+needs_compiler = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler here")
+
+
+def _plain(monkeypatch, build, *args):
+    """What `build` makes with compilation turned off."""
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    try:
+        return build.__wrapped__(*args)
+    finally:
+        monkeypatch.undo()
+
+
+@needs_compiler
+@pytest.mark.parametrize("which", ["dynamics", "path", "clearance"])
+def test_compiled_functions_match_casadi_s_own(which, monkeypatch):
+    arm, rng = Arm.default(), np.random.default_rng(3)
+    build, args = {
+        "dynamics": (dynamics_function, (True, True, True)),
+        "path": (path_function, (arm, PhaseAtKnot("segment", False, False))),
+        "clearance": (clearance_function, (arm, 16, 8)),
+    }[which]
+    fast, plain = build(*args), _plain(monkeypatch, build, *args)
+    fast = getattr(fast, "function", fast)
+    plain = getattr(plain, "function", plain)
+    inputs = [rng.uniform(-1, 1, fast.size1_in(i)) for i in range(fast.n_in())]
+    for mine, theirs in zip(fast.call(inputs), plain.call(inputs), strict=True):
+        np.testing.assert_allclose(np.array(mine), np.array(theirs), rtol=1e-12, atol=1e-12)
+    # first and second derivatives too (the solvers' Jacobians and Hessians)
+    x = ca.MX.sym("x", fast.size1_in(0))
+    rest = [ca.DM(v) for v in inputs[1:]]
+    weights = None
+    derivatives = []
+    for f in (fast, plain):
+        out = ca.vertcat(*f.call([x, *rest]))
+        if weights is None:
+            weights = ca.DM(rng.uniform(-1, 1, out.shape[0]))
+        hessian = ca.hessian(ca.dot(weights, out), x)[0]
+        d = ca.Function("d", [x], [ca.jacobian(out, x), hessian])
+        derivatives.append(d(inputs[0]))
+    for mine, theirs in zip(*derivatives, strict=True):
+        assert np.abs(np.array(mine)).max() > 0  # something to compare
+        np.testing.assert_allclose(np.array(mine), np.array(theirs), rtol=1e-9, atol=1e-9)
+
+
+@needs_compiler
+def test_compiling_writes_nothing_where_the_user_works(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    q = ca.SX.sym("q", 3)
+    f = compiled.function("left_behind_check", [q], [ca.sin(q) * q[0]])
+    np.testing.assert_allclose(np.array(f([1.0, 2.0, 3.0])).ravel(),
+                               np.sin([1.0, 2.0, 3.0]) * 1.0)
+    assert os.getcwd() == str(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+CHILD = """
+from tenaci_opt import Arm
+from tenaci_opt.optimise.knot_functions import clearance_function, clearance_parameters
+import numpy as np
+f = clearance_function(Arm.default(), 8, 8)
+print(float(np.array(f([0.1, 0.2, 0.3, 0.4], np.ones(clearance_parameters(8, 8)))).sum()))
+"""
+
+
+@needs_compiler
+def test_a_second_process_finds_what_the_first_compiled(tmp_path):
+    env = {**os.environ, "TENACI_OPT_CACHE": str(tmp_path)}
+    outputs = [subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True,
+                              text=True, check=True).stdout for _ in range(2)]
+    assert outputs[0] == outputs[1]
+    command = compiled.compiler()
+    if "ccache" not in command:
+        pytest.skip("no ccache beside this Python")
+    ccache = command.split()[-2]
+    stats = subprocess.run([ccache, "--print-stats"], capture_output=True, text=True,
+                           env={**env, "CCACHE_DIR": str(tmp_path / "ccache")},
+                           check=True).stdout
+    counts = dict(line.split("\t") for line in stats.splitlines() if "\t" in line)
+    assert int(counts["direct_cache_hit"]) > 0  # the second process compiled nothing anew
+    assert int(counts["direct_cache_hit"]) == int(counts["cache_miss"])
+
+
+def test_knot_functions_are_built_without_a_compiler(monkeypatch):
+    """No compiler: the same functions, interpreted by CasADi."""
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    f = dynamics_function.__wrapped__(True, False, True)
+    z = np.linspace(0.1, 1.0, 18)
+    after, constraints, halfway, cost = f.function(z, np.ones(GLOBALS))
+    assert after.shape == (13, 1) and halfway.shape == (4, 1) and float(cost) > 0
+    assert constraints.shape[0] == f.lbg.size == f.ubg.size
