@@ -55,8 +55,9 @@ def test_compiled_functions_match_casadi_s_own(which, monkeypatch):
         out = ca.vertcat(*f.call([x, *rest]))
         if weights is None:
             weights = ca.DM(rng.uniform(-1, 1, out.shape[0]))
-        hessian = ca.hessian(ca.dot(weights, out), x)[0]
-        d = ca.Function("d", [x], [ca.jacobian(out, x), hessian])
+        with compiled.compiling():  # the derivatives are compiled as they are made
+            hessian = ca.hessian(ca.dot(weights, out), x)[0]
+            d = ca.Function("d", [x], [ca.jacobian(out, x), hessian])
         derivatives.append(d(inputs[0]))
     for mine, theirs in zip(*derivatives, strict=True):
         assert np.abs(np.array(mine)).max() > 0  # something to compare
