@@ -14,9 +14,10 @@ from tenaci_opt.optimise import compiled
 from tenaci_opt.optimise.knot_functions import (
     GLOBALS,
     PhaseAtKnot,
-    clearance_function,
     dynamics_function,
+    pairs_function,
     path_function,
+    spheres_function,
 )
 
 needs_compiler = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler here")
@@ -32,13 +33,14 @@ def _plain(monkeypatch, build, *args):
 
 
 @needs_compiler
-@pytest.mark.parametrize("which", ["dynamics", "path", "clearance"])
+@pytest.mark.parametrize("which", ["dynamics", "path", "spheres", "pairs"])
 def test_compiled_functions_match_casadi_s_own(which, monkeypatch):
     arm, rng = Arm.default(), np.random.default_rng(3)
     build, args = {
         "dynamics": (dynamics_function, (True, True, True)),
         "path": (path_function, (arm, PhaseAtKnot("segment", False, False))),
-        "clearance": (clearance_function, (arm, 16, 8)),
+        "spheres": (spheres_function, (arm, 8)),
+        "pairs": (pairs_function, (arm, 8)),
     }[which]
     fast, plain = build(*args), _plain(monkeypatch, build, *args)
     fast = getattr(fast, "function", fast)
@@ -77,10 +79,10 @@ def test_compiling_writes_nothing_where_the_user_works(tmp_path, monkeypatch):
 
 CHILD = """
 from tenaci_opt import Arm
-from tenaci_opt.optimise.knot_functions import clearance_function, clearance_parameters
+from tenaci_opt.optimise.knot_functions import pairs_function
 import numpy as np
-f = clearance_function(Arm.default(), 8, 8)
-print(float(np.array(f([0.1, 0.2, 0.3, 0.4], np.ones(clearance_parameters(8, 8)))).sum()))
+f = pairs_function(Arm.default(), 8)
+print(float(np.array(f([0.1, 0.2, 0.3, 0.4], *[np.ones(f.size_in(i)) for i in range(1, 8)])).sum()))
 """
 
 

@@ -19,6 +19,7 @@ import shlex
 import shutil
 import sys
 import tempfile
+import threading
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
@@ -26,6 +27,7 @@ from pathlib import Path
 import casadi as ca
 
 FLAGS = ["-O1"]
+_WORKING_DIRECTORY = threading.RLock()
 
 
 def cache_dir() -> Path:
@@ -85,12 +87,13 @@ def compiling():
     if compiler() is None:
         yield
         return
-    before = os.getcwd()
-    os.chdir(_scratch())
-    try:
-        yield
-    finally:
-        os.chdir(before)
+    with _WORKING_DIRECTORY:  # one per process: threads take turns
+        before = os.getcwd()
+        os.chdir(_scratch())
+        try:
+            yield
+        finally:
+            os.chdir(before)
 
 
 @cache

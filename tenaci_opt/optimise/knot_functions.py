@@ -198,34 +198,47 @@ def _path(out: _Constraints, kind: str, pose, start, end, tolerance) -> None:
         out.within(pose[3] - start[3], tolerance[2])
 
 
-# What the clearance function reads besides q: sphere centres (3, S) in the link5 frame and
-# radii (S,); per pair its sphere's centre (3, P) and radius (P,), its box's centre, half
-# extents (3, P) and yaw (P,); this knot's reliefs of the pairs (P,), the spheres' floor (S,)
-# and the links' floor (links,); the margin.
-def clearance_parameters(spheres: int, pairs: int) -> int:
-    return 5 * spheres + 12 * pairs + len(SOLIDS) + 1
+# Spheres (or sphere-box pairs) per clearance function: a motion with more calls it once per
+# block, so that one compiled function serves any count. Each call computes the link5 frame
+# again (cheap compiled); passing the frame from one function to another instead made the
+# Hessian 4x slower (the chain between two functions, differentiated twice in MX).
+BLOCK = 8
 
 
 @cache
-def clearance_function(arm: Arm, spheres: int, pairs: int) -> ca.Function:
-    """(q, parameters) -> the upper arm's and forearm's solids, every sphere and the near
-    sphere-box pairs, each to the floor or its box, less the margin (must be >= 0)."""
-    S, P, L = spheres, pairs, len(SOLIDS)
-    q = ca.SX.sym("q", 4)
-    par = ca.SX.sym("clearance", clearance_parameters(S, P))
-    parts, at = [], 0
-    for size in (3 * S, S, 3 * P, P, 3 * P, 3 * P, P, P, S, L, 1):
-        parts.append(par[at:at + size])
-        at += size
-    centres, radii, pair_centre, pair_radius, box_c, box_h, box_yaw, relief, floor, link, \
-        margin = parts
-    centres, pair_centre = ca.reshape(centres, 3, S), ca.reshape(pair_centre, 3, P)
-    box_c, box_h = ca.reshape(box_c, 3, P), ca.reshape(box_h, 3, P)
+def links_function(arm: Arm) -> ca.Function:
+    """(q, the links' floor reliefs (solids,), margin) -> each of the upper arm's and
+    forearm's solids' height above the floor, less the margin (must be >= 0)."""
+    q, relief, margin = ca.SX.sym("q", 4), ca.SX.sym("relief", len(SOLIDS)), ca.SX.sym("margin")
+    return function("links", [q, relief, margin],
+                    [link_floor_heights_symbolic(arm, q) - margin + relief])
+
+
+@cache
+def spheres_function(arm: Arm, count: int) -> ca.Function:
+    """(q, `count` sphere centres (3, count) in the link5 frame, radii, floor reliefs, margin)
+    -> each sphere's height above the floor, less the margin (must be >= 0)."""
+    q, centres = ca.SX.sym("q", 4), ca.SX.sym("centres", 3, count)
+    radii, relief, margin = ca.SX.sym("radii", count), ca.SX.sym("relief", count), \
+        ca.SX.sym("margin")
     frame = link5_expr(arm, q)
-    world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, S)
-    pair_world = ca.mtimes(frame[:3, :3], pair_centre) + ca.repmat(frame[:3, 3], 1, P)
-    d = box_distance_expr(pair_world, box_c, box_h, box_yaw).T
-    g = ca.vertcat(link_floor_heights_symbolic(arm, q) - margin + link,
-                   world[2, :].T - radii - margin + floor,
-                   d - pair_radius - margin + relief)
-    return function(f"clearance_{S}_{P}", [q, par], [g])
+    heights = ca.mtimes(frame[2, :3], centres).T + frame[2, 3]
+    return function(f"spheres{count}", [q, centres, radii, relief, margin],
+                    [heights - radii - margin + relief])
+
+
+@cache
+def pairs_function(arm: Arm, count: int) -> ca.Function:
+    """(q, `count` sphere centres (3, count) in the link5 frame and radii, their boxes'
+    centres and half extents (3, count) and yaws, reliefs, margin) -> each sphere's clearance
+    to its box, less the margin (must be >= 0)."""
+    q, centres, radii = ca.SX.sym("q", 4), ca.SX.sym("centres", 3, count), \
+        ca.SX.sym("radii", count)
+    box_c, box_h, yaw = ca.SX.sym("box_c", 3, count), ca.SX.sym("box_h", 3, count), \
+        ca.SX.sym("yaw", count)
+    relief, margin = ca.SX.sym("relief", count), ca.SX.sym("margin")
+    frame = link5_expr(arm, q)
+    world = ca.mtimes(frame[:3, :3], centres) + ca.repmat(frame[:3, 3], 1, count)
+    distance = box_distance_expr(world, box_c, box_h, yaw).T
+    return function(f"pairs{count}", [q, centres, radii, box_c, box_h, yaw, relief, margin],
+                    [distance - radii - margin + relief])

@@ -31,13 +31,16 @@ from ..arm import Arm
 from .arm_floor import SOLIDS
 from .compiled import compiling
 from .knot_functions import (
+    BLOCK,
     GLOBALS,
     UNITS,
     KnotRole,
     PhaseAtKnot,
-    clearance_function,
     dynamics_function,
+    links_function,
+    pairs_function,
     path_function,
+    spheres_function,
 )
 from .layout import CONTROL, STATE, STRIDE, Layout
 
@@ -127,9 +130,6 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
                    ca.vec(box_c), ca.vec(box_h), box_yaw, ca.vec(relief), ca.vec(floor_relief),
                    ca.vec(link_relief), margin, globals_)
-    shared = ca.vertcat(ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
-                        ca.vec(box_c), ca.vec(box_h), box_yaw)
-    clearance = clearance_function(arm, S, P)
     g, lbg, ubg, cost = [], [], [], 0
 
     def add(expr, low, high):
@@ -158,9 +158,17 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
                 add(constraints, path.lbg, path.ubg)
         # the upper arm's and forearm's solids, every sphere to the floor, and the near
         # sphere-box pairs to their boxes
-        own = ca.vertcat(shared, relief[k, :].T, floor_relief[k, :].T, link_relief[k, :].T,
-                         margin)
-        add(clearance(q, own), 0.0, np.inf)
+        add(links_function(arm)(q, link_relief[k, :].T, margin), 0.0, np.inf)
+        for first in range(0, S, BLOCK):
+            block = slice(first, min(first + BLOCK, S))
+            spheres = spheres_function(arm, block.stop - first)
+            add(spheres(q, centres[:, block], radii[block], floor_relief[k, block].T, margin),
+                0.0, np.inf)
+        for first in range(0, P, BLOCK):
+            block = slice(first, min(first + BLOCK, P))
+            pairs = pairs_function(arm, block.stop - first)
+            add(pairs(q, pair_centre[:, block], pair_radius[block], box_c[:, block],
+                      box_h[:, block], box_yaw[block], relief[k, block].T, margin), 0.0, np.inf)
 
     nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
     lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
