@@ -122,14 +122,24 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     box_c = ca.MX.sym("box_c", 3, P)
     box_h = ca.MX.sym("box_h", 3, P)
     box_yaw = ca.MX.sym("box_yaw", P)
-    relief = ca.MX.sym("relief", n_knots, P)  # m of the margin a pair is let off at a knot
-    floor_relief = ca.MX.sym("floor_relief", n_knots, S)  # m of the floor margin let off
-    link_relief = ca.MX.sym("link_relief", n_knots, len(SOLIDS))  # the same for the links
+    # per knot (a column each, so that a knot's is one contiguous slice): m of the margin a
+    # pair is let off, of the floor margin a sphere is, and the same for the links
+    relief = ca.MX.sym("relief", P, n_knots)
+    floor_relief = ca.MX.sym("floor_relief", S, n_knots)
+    link_relief = ca.MX.sym("link_relief", len(SOLIDS), n_knots)
     margin = ca.MX.sym("margin")
     globals_ = ca.MX.sym("globals", GLOBALS)  # see `knot_functions.GLOBALS`
     p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
                    ca.vec(box_c), ca.vec(box_h), box_yaw, ca.vec(relief), ca.vec(floor_relief),
                    ca.vec(link_relief), margin, globals_)
+    # the clearance functions, and their knot-independent arguments, block by block (MX
+    # makes a node of every slice: taken once, not at every knot)
+    links = links_function(arm)
+    sphere_blocks = [(block, (spheres_function(arm, block.stop - block.start),
+                              centres[:, block], radii[block])) for block in _blocks(S)]
+    pair_blocks = [(block, (pairs_function(arm, block.stop - block.start), pair_centre[:, block],
+                            pair_radius[block], box_c[:, block], box_h[:, block],
+                            box_yaw[block])) for block in _blocks(P)]
     g, lbg, ubg, cost = [], [], [], 0
 
     def add(expr, low, high):
@@ -158,17 +168,11 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
                 add(constraints, path.lbg, path.ubg)
         # the upper arm's and forearm's solids, every sphere to the floor, and the near
         # sphere-box pairs to their boxes
-        add(links_function(arm)(q, link_relief[k, :].T, margin), 0.0, np.inf)
-        for first in range(0, S, BLOCK):
-            block = slice(first, min(first + BLOCK, S))
-            spheres = spheres_function(arm, block.stop - first)
-            add(spheres(q, centres[:, block], radii[block], floor_relief[k, block].T, margin),
-                0.0, np.inf)
-        for first in range(0, P, BLOCK):
-            block = slice(first, min(first + BLOCK, P))
-            pairs = pairs_function(arm, block.stop - first)
-            add(pairs(q, pair_centre[:, block], pair_radius[block], box_c[:, block],
-                      box_h[:, block], box_yaw[block], relief[k, block].T, margin), 0.0, np.inf)
+        add(links(q, link_relief[:, k], margin), 0.0, np.inf)
+        for block, (spheres, *sphere_data) in sphere_blocks:
+            add(spheres(q, *sphere_data, floor_relief[block, k], margin), 0.0, np.inf)
+        for block, (pairs, *pair_data) in pair_blocks:
+            add(pairs(q, *pair_data, relief[block, k], margin), 0.0, np.inf)
 
     nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
     lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
@@ -181,6 +185,10 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     with compiling():  # the solver compiles the knot functions' derivatives it needs
         built = ca.nlpsol("motion", solver, nlp, options)
     return MotionNLP(structure, built, layout, _units(layout), lbg, ubg, int(own["max_iter"]))
+
+
+def _blocks(count: int) -> list[slice]:
+    return [slice(first, min(first + BLOCK, count)) for first in range(0, count, BLOCK)]
 
 
 def phases_at(structure: Structure, k: int) -> list[int]:
