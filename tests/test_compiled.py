@@ -112,3 +112,54 @@ def test_knot_functions_are_built_without_a_compiler(monkeypatch):
     after, constraints, halfway, cost = f.function(z, np.ones(GLOBALS))
     assert after.shape == (13, 1) and halfway.shape == (4, 1) and float(cost) > 0
     assert constraints.shape[0] == f.lbg.size == f.ubg.size
+
+
+KNOT_FUNCTIONS = (dynamics_function, path_function, spheres_function, pairs_function)
+
+
+@pytest.fixture
+def uncompiled(monkeypatch):
+    """Everything built afresh with compilation off, and afresh again after (compiled)."""
+    from tenaci_opt.optimise.knot_functions import links_function
+    from tenaci_opt.optimise.transcription import build_nlp
+
+    caches = (*KNOT_FUNCTIONS, links_function, build_nlp)
+    for cached in caches:
+        cached.cache_clear()
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    yield
+    monkeypatch.undo()
+    for cached in caches:
+        cached.cache_clear()
+
+
+def _free_motion(arm):
+    from tenaci_opt.optimise.arm_floor import SOLIDS
+    from tenaci_opt.optimise.motions import Motion, Phase
+    from tenaci_opt.optimise.proxies import RELIEVED, Boxes, gripper_spheres, near_pairs
+    from tenaci_opt.optimise.seed import seed_derivatives
+    from tenaci_opt.optimise.solve import OptimiserSettings, solve_motion
+
+    q0, q1 = np.array([-0.6, -0.3, 0.4, 0.9]), np.array([0.7, 0.2, -0.3, 0.5])
+    knots, settings = 17, OptimiserSettings()
+    spheres = gripper_spheres(0.01, None)
+    nowhere = Boxes(np.array([[0.0, 0.0, -5.0]]), np.full((1, 3), 1e-3), np.zeros(1), ("",))
+    pairs = near_pairs(spheres, nowhere, np.zeros((knots, len(spheres.radii), 3)),
+                       np.zeros((knots, 1)), 0.03, settings.margin, np.full(knots, -1))
+    motion = Motion(0, 1, (Phase("free", knots - 1, arm.pose(q0), arm.pose(q1)),))
+    path, h = np.linspace(q0, q1, knots), np.full(knots - 1, 0.05)
+    v, a, j = seed_derivatives(path, h)
+    return solve_motion(arm, arm.limits, motion, q0, q1, path, h, v, a, j, spheres, nowhere,
+                        pairs, np.full((knots, len(spheres.radii)), RELIEVED),
+                        np.full((knots, len(SOLIDS)), RELIEVED), settings)
+
+
+@needs_compiler
+def test_without_a_compiler_a_motion_solves_the_same(request):
+    arm = Arm.default()
+    fast = _free_motion(arm)
+    request.getfixturevalue("uncompiled")
+    plain = _free_motion(arm)
+    assert fast.success and plain.success
+    assert plain.duration == pytest.approx(fast.duration, rel=1e-6)
+    np.testing.assert_allclose(plain.knots_q, fast.knots_q, atol=1e-6)

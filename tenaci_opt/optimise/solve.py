@@ -11,7 +11,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
-from .compiled import compiling
+from . import compiled
 from .layout import Layout
 from .motions import Motion
 from .proxies import Boxes, Pairs, Spheres
@@ -197,7 +197,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         nlp = build_nlp(arm, structure, name)
         started = time.perf_counter()
         unit = nlp.x_unit
-        with compiling():  # should the solver compile a derivative only now
+        with compiled.compiling():  # should the solver compile a derivative only now
             result = nlp.solver(x0=x0 / unit, p=p, lbx=lbx / unit, ubx=ubx / unit,
                                 lbg=nlp.lbg, ubg=nlp.ubg)
         seconds += time.perf_counter() - started

@@ -28,8 +28,8 @@ import casadi as ca
 import numpy as np
 
 from ..arm import Arm
+from . import compiled
 from .arm_floor import SOLIDS
-from .compiled import compiling
 from .knot_functions import (
     BLOCK,
     GLOBALS,
@@ -179,10 +179,12 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     own = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
     if any(kind == "segment" for kind, _ in structure.phases):
         own["max_iter"] = STROKE_MAX_ITERATIONS
-    options = {**SOLVER_OPTIONS, solver: own}
+    # without compiled functions, one expanded graph evaluates 2.5x as fast as the calls to
+    # interpreted ones (and builds 10x as slowly)
+    options = {**SOLVER_OPTIONS, "expand": compiled.compiler() is None, solver: own}
     if solver == "fatrop":
         options |= {"structure_detection": "auto", "equality": [bool(e) for e in lbg == ubg]}
-    with compiling():  # the solver compiles the knot functions' derivatives it needs
+    with compiled.compiling():  # the solver compiles the knot functions' derivatives it needs
         built = ca.nlpsol("motion", solver, nlp, options)
     return MotionNLP(structure, built, layout, _units(layout), lbg, ubg, int(own["max_iter"]))
 
