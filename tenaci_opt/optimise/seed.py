@@ -76,3 +76,16 @@ def seed_derivatives(path: np.ndarray, h_per_interval: np.ndarray):
     v[0] = v[-1] = 0
     a[0] = a[-1] = 0
     return v, a, j
+
+
+def within_limits(path: np.ndarray, h_per_interval: np.ndarray, velocity: np.ndarray,
+                  acceleration: np.ndarray, jerk: np.ndarray) -> np.ndarray:
+    """The interval durations stretched, all by one factor, until the seed's spline keeps the
+    velocity, acceleration and jerk bounds (per joint): a seed whose jerk the bounds clip
+    no longer meets its own dynamics, and the solver spends its first iterations mending that."""
+    v, a, j = seed_derivatives(path, h_per_interval)
+    # a spline slowed by a factor c has velocity / c, acceleration / c^2, jerk / c^3
+    factor = max(1.0, float(np.max(np.abs(v) / velocity)),
+                 float(np.max(np.abs(a) / acceleration)) ** 0.5,
+                 float(np.max(np.abs(j) / jerk)) ** (1 / 3))
+    return h_per_interval * factor

@@ -27,7 +27,7 @@ from ..optimise.proxies import (
     sphere_centres,
     stop_relief,
 )
-from ..optimise.seed import seed_derivatives, seed_durations, seed_path
+from ..optimise.seed import seed_derivatives, seed_durations, seed_path, within_limits
 from ..optimise.solve import (
     MotionSolution,
     OptimiserSettings,
@@ -200,9 +200,15 @@ class OptimisedPlanner:
         mask = self._mask(motion, boxes, touchable)
         anchor = self._anchor(motion)
         floor_mask = self._floor_mask(motion, spheres, ctx.attachment, "floor" in touchable)
+        drawing = all(phase.kind == "segment" for phase in motion.phases)
+        limits = paced(arm.limits, s.drawing_pace) if drawing else arm.limits
         h = np.concatenate([np.full(p.intervals, v) for p, v in
                             zip(motion.phases, seed_durations(motion, q_seed, total),
                                 strict=True)])
+        if not drawing:  # strokes (IPOPT) measured faster from the reference's timing
+            h = within_limits(q_seed, h, np.array(limits.velocity) * s.velocity_headroom,
+                              np.array(limits.acceleration) * s.acceleration_headroom,
+                              np.array(limits.jerk) * s.jerk_headroom)
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
         ends = world.clearance(np.stack([q_seed[0], q_seed[-1]]), ctx.opening, ctx.attachment,
@@ -226,8 +232,6 @@ class OptimisedPlanner:
             return solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
                                 a, j, sphere_set, boxes, pairs, relief, links, s, start)
 
-        drawing = all(phase.kind == "segment" for phase in motion.phases)
-        limits = paced(arm.limits, s.drawing_pace) if drawing else arm.limits
         path = q_seed
         for round_index in range(s.rounds):
             try:
