@@ -163,3 +163,14 @@ def test_without_a_compiler_a_motion_solves_the_same(request):
     assert fast.success and plain.success
     assert plain.duration == pytest.approx(fast.duration, rel=1e-6)
     np.testing.assert_allclose(plain.knots_q, fast.knots_q, atol=1e-6)
+
+
+def test_a_compiler_that_fails_leaves_the_function_uncompiled_and_says_so(tmp_path):
+    env = {**os.environ, "TENACI_OPT_CACHE": str(tmp_path), "CC": "false",
+           "TENACI_OPT_COMPILE": "1"}
+    run = subprocess.run([sys.executable, "-W", "always", "-c", CHILD], env=env,
+                         capture_output=True, text=True, check=True)
+    assert "compiling pairs8 with" in run.stderr and "stays uncompiled" in run.stderr
+    plain = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True,
+                           env={**os.environ, "TENACI_OPT_COMPILE": "0"}, check=True)
+    assert float(run.stdout) == pytest.approx(float(plain.stdout), rel=1e-12)

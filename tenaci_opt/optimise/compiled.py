@@ -7,8 +7,9 @@ times as fast compiled with -O1 as in CasADi's SX virtual machine (-O2 is no fas
 seconds each, once per machine: ccache keeps the objects (in `cache_dir()`), keyed by the
 generated source, which CasADi writes the same way every time.
 
-Without a compiler (or with TENACI_OPT_COMPILE=0) the functions stay CasADi's own: the same
-results, slower.
+Without a compiler (or with TENACI_OPT_COMPILE=0) the functions stay CasADi's own and each
+NLP is expanded into one graph (`transcription`): the same results, slower. A compiler that
+fails leaves the function CasADi's own, with a warning.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import shutil
 import sys
 import tempfile
 import threading
+import warnings
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
@@ -75,7 +77,13 @@ def function(name: str, inputs: list, outputs: list) -> ca.Function:
     if linker is not None:  # ld itself: 3 ms a library where the gcc driver takes 14
         options["jit_options"]["linker"] = shlex.quote(linker)
     with compiling():
-        return ca.Function(name, inputs, outputs, options)
+        try:
+            return ca.Function(name, inputs, outputs, options)
+        except RuntimeError as exc:
+            warnings.warn(f"compiling {name} with {command!r} failed ({str(exc).strip()[-200:]}); "
+                          "it stays uncompiled (slower). TENACI_OPT_COMPILE=0 turns compiling "
+                          "off", RuntimeWarning, stacklevel=2)
+            return ca.Function(name, inputs, outputs)
 
 
 @contextmanager
