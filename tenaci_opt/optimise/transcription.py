@@ -86,6 +86,11 @@ class Structure:
     def knots(self) -> int:
         return self.intervals + 1
 
+    @property
+    def phase_starts(self) -> np.ndarray:
+        """(phases + 1,) the knot each phase starts at, and the last knot."""
+        return np.concatenate([[0], np.cumsum([n for _, n in self.phases])])
+
 
 @dataclass(frozen=True, eq=False)
 class MotionNLP:
@@ -195,12 +200,13 @@ def _blocks(count: int) -> list[slice]:
 
 def phases_at(structure: Structure, k: int) -> list[int]:
     """The phases knot k belongs to (a phase's two end knots belong to it)."""
-    starts = np.concatenate([[0], np.cumsum([n for _, n in structure.phases])])
+    starts = structure.phase_starts
     return [i for i in range(len(structure.phases)) if starts[i] <= k <= starts[i + 1]]
 
 
 def knot_role(structure: Structure, k: int) -> KnotRole:
-    starts = np.concatenate([[0], np.cumsum([n for _, n in structure.phases])])
+    """What decides knot k's constraints (see `KnotRole`)."""
+    starts = structure.phase_starts
     phase_of_interval = [i for i, (_, n) in enumerate(structure.phases) for _ in range(n)]
     n_int = structure.intervals
     interval = k < n_int
