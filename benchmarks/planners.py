@@ -101,34 +101,17 @@ def ruckig_duration(q0, q1, limits) -> float:
 
 def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[float]:
     """Optimised / ruckig durations of unobstructed rest-to-rest motions."""
-    from tenaci_opt.optimise.arm_floor import SOLIDS
-    from tenaci_opt.optimise.motions import Motion, Phase
-    from tenaci_opt.optimise.proxies import RELIEVED, Boxes, gripper_spheres, near_pairs
-    from tenaci_opt.optimise.seed import seed_derivatives
-    from tenaci_opt.optimise.solve import OptimiserSettings, solve_motion
+    from tenaci_opt.optimise.solve import OptimiserSettings, kept_bounds, solve_unobstructed
 
     settings, limits = OptimiserSettings(), arm.limits
-    same = replace(limits, velocity=tuple(np.array(limits.velocity)
-                                          * settings.velocity_headroom),
-                   acceleration=tuple(np.array(limits.acceleration)
-                                      * settings.acceleration_headroom))
+    velocity, acceleration, _ = kept_bounds(limits, settings)
+    same = replace(limits, velocity=tuple(velocity), acceleration=tuple(acceleration))
     rng = np.random.default_rng(seed)
     lower, upper = np.array(limits.lower) / 2, np.array(limits.upper) / 2
-    spheres = gripper_spheres(0.01, None)
-    nowhere = Boxes(np.array([[0.0, 0.0, -5.0]]), np.full((1, 3), 1e-3), np.zeros(1), ("",))
-    knots = intervals + 1
-    pairs = near_pairs(spheres, nowhere, np.zeros((knots, len(spheres.radii), 3)),
-                       np.zeros((knots, 1)), 0.03, settings.margin, np.full(knots, -1))
     ratios = []
     for _ in range(trials):
         q0, q1 = rng.uniform(lower, upper), rng.uniform(lower, upper)
-        motion = Motion(0, 1, (Phase("free", intervals, arm.pose(q0), arm.pose(q1)),))
-        path, h = np.linspace(q0, q1, knots), np.full(intervals, 0.05)
-        v, a, j = seed_derivatives(path, h)
-        solution = solve_motion(arm, limits, motion, q0, q1, path, h, v, a, j, spheres,
-                                nowhere, pairs, np.full((knots, len(spheres.radii)), RELIEVED),
-                                np.full((knots, len(SOLIDS)), RELIEVED),
-                                settings)
+        solution = solve_unobstructed(arm, q0, q1, intervals, settings)
         ratios.append(solution.duration / ruckig_duration(q0, q1, same))
     return ratios
 

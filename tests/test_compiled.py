@@ -2,6 +2,7 @@
 written where the user works, and a second process served from the compiler cache."""
 
 import os
+import shlex
 import subprocess
 import sys
 
@@ -95,7 +96,7 @@ def test_a_second_process_finds_what_the_first_compiled(tmp_path):
     command = compiled.compiler()
     if "ccache" not in command:
         pytest.skip("no ccache beside this Python")
-    ccache = command.split()[-2]
+    ccache = shlex.split(command)[-2]
     stats = subprocess.run([ccache, "--print-stats"], capture_output=True, text=True,
                            env={**env, "CCACHE_DIR": str(tmp_path / "ccache")},
                            check=True).stdout
@@ -134,24 +135,10 @@ def uncompiled(monkeypatch):
 
 
 def _free_motion(arm):
-    from tenaci_opt.optimise.arm_floor import SOLIDS
-    from tenaci_opt.optimise.motions import Motion, Phase
-    from tenaci_opt.optimise.proxies import RELIEVED, Boxes, gripper_spheres, near_pairs
-    from tenaci_opt.optimise.seed import seed_derivatives
-    from tenaci_opt.optimise.solve import OptimiserSettings, solve_motion
+    from tenaci_opt.optimise.solve import solve_unobstructed
 
-    q0, q1 = np.array([-0.6, -0.3, 0.4, 0.9]), np.array([0.7, 0.2, -0.3, 0.5])
-    knots, settings = 17, OptimiserSettings()
-    spheres = gripper_spheres(0.01, None)
-    nowhere = Boxes(np.array([[0.0, 0.0, -5.0]]), np.full((1, 3), 1e-3), np.zeros(1), ("",))
-    pairs = near_pairs(spheres, nowhere, np.zeros((knots, len(spheres.radii), 3)),
-                       np.zeros((knots, 1)), 0.03, settings.margin, np.full(knots, -1))
-    motion = Motion(0, 1, (Phase("free", knots - 1, arm.pose(q0), arm.pose(q1)),))
-    path, h = np.linspace(q0, q1, knots), np.full(knots - 1, 0.05)
-    v, a, j = seed_derivatives(path, h)
-    return solve_motion(arm, arm.limits, motion, q0, q1, path, h, v, a, j, spheres, nowhere,
-                        pairs, np.full((knots, len(spheres.radii)), RELIEVED),
-                        np.full((knots, len(SOLIDS)), RELIEVED), settings)
+    return solve_unobstructed(arm, np.array([-0.6, -0.3, 0.4, 0.9]),
+                              np.array([0.7, 0.2, -0.3, 0.5]), 16)
 
 
 @needs_compiler

@@ -73,9 +73,8 @@ def function(name: str, inputs: list, outputs: list) -> ca.Function:
                # the scratch folder goes when this process ends, files and all
                "jit_options": {"flags": FLAGS, "compiler": command, "verbose": False,
                                "cleanup": False}}
-    linker = shutil.which("ld")
-    if linker is not None:  # ld itself: 3 ms a library where the gcc driver takes 14
-        options["jit_options"]["linker"] = shlex.quote(linker)
+    if _linker() is not None:  # ld itself: 3 ms a library where the gcc driver takes 14
+        options["jit_options"]["linker"] = _linker()
     with compiling():
         try:
             return ca.Function(name, inputs, outputs, options)
@@ -102,6 +101,12 @@ def compiling():
             yield
         finally:
             os.chdir(before)
+
+
+@cache
+def _linker() -> str | None:
+    linker = shutil.which("ld")
+    return None if linker is None else shlex.quote(linker)
 
 
 @cache

@@ -49,16 +49,6 @@ class PhaseAtKnot:
     last: bool  # ... or its last
 
 
-@dataclass(frozen=True)
-class KnotRole:
-    """What decides a knot's constraints."""
-
-    interval: bool  # an interval follows (every knot but the motion's last)
-    same_phase: bool  # that interval is in the same phase as the one before (equal durations)
-    phase_ends: bool  # the interval before ends a phase here (or the motion)
-    phases: tuple[PhaseAtKnot, ...]  # the phases the knot belongs to (one, or two at a seam)
-
-
 @dataclass(frozen=True, eq=False)
 class KnotFunction:
     """A CasADi function and the bounds of the constraints it returns."""

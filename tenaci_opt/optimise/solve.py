@@ -12,9 +12,11 @@ from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
 from . import compiled
+from .arm_floor import SOLIDS
 from .layout import Layout
-from .motions import Motion
-from .proxies import Boxes, Pairs, Spheres
+from .motions import Motion, Phase
+from .proxies import RELIEVED, Boxes, Pairs, Spheres, gripper_spheres, near_pairs
+from .seed import seed_derivatives
 from .transcription import (
     H_MIN,
     MIDPOINT_INSET,
@@ -77,6 +79,13 @@ def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
     """The settings for the stroke that ends on the drawing point `name`."""
     pace = dict(settings.stroke_paces).get(name)
     return settings if pace is None else replace(settings, drawing_pace=pace)
+
+
+def kept_bounds(limits: JointLimits, settings: OptimiserSettings):
+    """(velocity, acceleration, jerk) per joint, each within its headroom: what the NLP keeps."""
+    return (np.array(limits.velocity) * settings.velocity_headroom,
+            np.array(limits.acceleration) * settings.acceleration_headroom,
+            np.array(limits.jerk) * settings.jerk_headroom)
 
 
 def paced(limits: JointLimits, pace: float) -> JointLimits:
@@ -147,9 +156,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     ends = np.stack([q_start, q_end])
     lower = np.minimum(np.array(limits.lower) + POSITION_INSET, ends.min(axis=0))
     upper = np.maximum(np.array(limits.upper) - POSITION_INSET, ends.max(axis=0))
-    v_max = np.array(limits.velocity) * settings.velocity_headroom
-    a_max = np.array(limits.acceleration) * settings.acceleration_headroom
-    j_max = np.array(limits.jerk) * settings.jerk_headroom
+    v_max, a_max, j_max = kept_bounds(limits, settings)
     q_lo = np.tile(lower[:, None], (1, n_knots))
     q_hi = np.tile(upper[:, None], (1, n_knots))
     q_lo[:, 0] = q_hi[:, 0] = q_start
@@ -250,3 +257,23 @@ def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tu
     if said and violation > CONSTRAINT_VIOLATION:
         return f"{status} with a constraint off by {violation:.1e}", False
     return status, said
+
+
+def solve_unobstructed(arm: Arm, q_start: np.ndarray, q_end: np.ndarray, intervals: int,
+                       settings: OptimiserSettings | None = None) -> MotionSolution:
+    """A rest-to-rest motion of one free phase with nothing near (no box, the floor's and the
+    links' constraints relieved), seeded by the straight joint path at 0.05 s an interval:
+    how the transcription itself fares where no path constraint is in the way."""
+    settings = settings or OptimiserSettings()
+    knots = intervals + 1
+    spheres = gripper_spheres(0.01, None)
+    nowhere = Boxes(np.array([[0.0, 0.0, -5.0]]), np.full((1, 3), 1e-3), np.zeros(1), ("",))
+    pairs = near_pairs(spheres, nowhere, np.zeros((knots, len(spheres.radii), 3)),
+                       np.zeros((knots, 1)), settings.pair_reach, settings.margin,
+                       np.full(knots, -1))
+    motion = Motion(0, 1, (Phase("free", intervals, arm.pose(q_start), arm.pose(q_end)),))
+    path, h = np.linspace(q_start, q_end, knots), np.full(intervals, 0.05)
+    v, a, j = seed_derivatives(path, h)
+    return solve_motion(arm, arm.limits, motion, q_start, q_end, path, h, v, a, j, spheres,
+                        nowhere, pairs, np.full((knots, len(spheres.radii)), RELIEVED),
+                        np.full((knots, len(SOLIDS)), RELIEVED), settings)

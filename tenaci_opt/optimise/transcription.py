@@ -34,7 +34,6 @@ from .knot_functions import (
     BLOCK,
     GLOBALS,
     UNITS,
-    KnotRole,
     PhaseAtKnot,
     dynamics_function,
     links_function,
@@ -90,6 +89,17 @@ class Structure:
     def phase_starts(self) -> np.ndarray:
         """(phases + 1,) the knot each phase starts at, and the last knot."""
         return np.concatenate([[0], np.cumsum([n for _, n in self.phases])])
+
+
+@dataclass(frozen=True)
+class KnotRole:
+    """What decides a knot's constraints (which knot functions it calls)."""
+
+    interval: bool  # an interval follows (every knot but the motion's last)
+    same_phase: bool  # that interval is in the same phase as the one before (equal durations)
+    phase_ends: bool  # the interval before ends a phase here (or the motion)
+    phases: tuple[PhaseAtKnot, ...]  # the phases the knot belongs to (one, or two at a seam)
+    indices: tuple[int, ...]  # ... and their places in the motion (for their anchors)
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,7 +176,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
             halfway = q  # no interval after the last knot: nothing halfway to constrain
         add(constraints, dynamics.lbg, dynamics.ubg)
         cost += knot_cost
-        for index, phase in zip(phases_at(structure, k), role.phases, strict=True):
+        for index, phase in zip(role.indices, role.phases, strict=True):
             path = path_function(arm, phase)
             if path is not None:
                 constraints = path.function(q, halfway, anchors[:, index], globals_)
@@ -198,20 +208,15 @@ def _blocks(count: int) -> list[slice]:
     return [slice(first, min(first + BLOCK, count)) for first in range(0, count, BLOCK)]
 
 
-def phases_at(structure: Structure, k: int) -> list[int]:
-    """The phases knot k belongs to (a phase's two end knots belong to it)."""
-    starts = structure.phase_starts
-    return [i for i in range(len(structure.phases)) if starts[i] <= k <= starts[i + 1]]
-
-
 def knot_role(structure: Structure, k: int) -> KnotRole:
-    """What decides knot k's constraints (see `KnotRole`)."""
+    """What decides knot k's constraints; a phase's two end knots belong to it."""
     starts = structure.phase_starts
-    phase_of_interval = [i for i, (_, n) in enumerate(structure.phases) for _ in range(n)]
+    phase_of_interval = np.repeat(np.arange(len(structure.phases)), np.diff(starts))
     n_int = structure.intervals
     interval = k < n_int
     same_phase = interval and k > 0 and phase_of_interval[k] == phase_of_interval[k - 1]
     phase_ends = k > 0 and (k == n_int or phase_of_interval[k] != phase_of_interval[k - 1])
-    phases = tuple(PhaseAtKnot(structure.phases[i][0], k == starts[i], k == starts[i + 1])
-                   for i in phases_at(structure, k))
-    return KnotRole(interval, same_phase, phase_ends, phases)
+    indices = tuple(i for i in range(len(structure.phases)) if starts[i] <= k <= starts[i + 1])
+    phases = tuple(PhaseAtKnot(structure.phases[i][0], bool(k == starts[i]),
+                               bool(k == starts[i + 1])) for i in indices)
+    return KnotRole(interval, bool(same_phase), bool(phase_ends), phases, indices)

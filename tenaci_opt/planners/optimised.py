@@ -32,6 +32,7 @@ from ..optimise.solve import (
     MotionSolution,
     OptimiserSettings,
     for_stroke,
+    kept_bounds,
     paced,
     solve_motion,
 )
@@ -206,9 +207,7 @@ class OptimisedPlanner:
                             zip(motion.phases, seed_durations(motion, q_seed, total),
                                 strict=True)])
         if not drawing:  # strokes (IPOPT) measured faster from the reference's timing
-            h = within_limits(q_seed, h, np.array(limits.velocity) * s.velocity_headroom,
-                              np.array(limits.acceleration) * s.acceleration_headroom,
-                              np.array(limits.jerk) * s.jerk_headroom)
+            h = within_limits(q_seed, h, *kept_bounds(limits, s))
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
         ends = world.clearance(np.stack([q_seed[0], q_seed[-1]]), ctx.opening, ctx.attachment,
