@@ -1,5 +1,9 @@
 """Random coursework layouts: three cubes on the plate's 25 mm grid, each start and finish in
 reach and clear of the others, red faces at random, the kind one of move, rotate, stack.
+The task program's grasps and releases must be clear of the scene too (as far as the
+optimiser can turn them): a rotation grips or places its cube with the fingers level, the
+fingers and the wrist reaching back toward the base over the next site, and a neighbour there
+would be in the way of any plan.
 
 Problem i of seed S depends on (S, i) only, so a batch of 10 is the first 10 of a batch of 100,
 and every machine generates the same files.
@@ -15,8 +19,10 @@ import numpy as np
 from ..arm import Arm
 from ..atomic_io import write_text_atomic
 from ..errors import InvalidInputError, UnreachableError
+from ..planners.base import PlanningProblem
+from ..planners.optimised import OptimisedPlanner
 from ..program.task_file import load_task
-from ..program.tasks import build_program
+from ..program.tasks import build_program, task_scene
 
 GRID = 0.025  # m, the plate's holes
 X_RANGE = (-0.2, 0.2)
@@ -58,6 +64,11 @@ def layout_text(kind: str, starts, reds, finishes, note: str, scene: Path = SCEN
     return "\n".join(lines)
 
 
+def _stops_in_contact(arm: Arm, waypoints, scene) -> dict[str, str]:
+    problem = PlanningProblem(arm, tuple(waypoints), scene=scene)
+    return OptimisedPlanner().stops_left_in_contact(problem)
+
+
 def generate_layouts(count: int, seed: int, folder: str | Path, arm: Arm | None = None,
                      scene: str | Path = SCENE) -> list[Path]:
     """Write `count` reachable layouts on `scene` as task files in `folder`; their paths."""
@@ -83,10 +94,12 @@ def generate_layouts(count: int, seed: int, folder: str | Path, arm: Arm | None 
                                Path(scene).resolve())
             write_text_atomic(path, text)
             try:  # reachable: the task program finds a grasp for every cube
-                build_program(load_task(path), arm)
-                break
+                task = load_task(path)
+                program = build_program(task, arm)
             except UnreachableError:
                 continue
+            if not _stops_in_contact(arm, program.waypoints, task_scene(task)):
+                break
         else:
             raise InvalidInputError(f"layout {i} of seed {seed}: no reachable layout found")
         paths.append(path)

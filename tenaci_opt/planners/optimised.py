@@ -135,23 +135,11 @@ class OptimisedPlanner:
         """The waypoints with each grasp or release of a cube that is in contact turned about
         its TCP until clear (see `optimise.stops`); a turned grasp holds the cube differently
         at its release, so the check runs again (a bounded number of times)."""
-        s, arm, scene = self.settings, problem.arm, problem.scene
+        s, arm = self.settings, problem.arm
         waypoints = list(problem.waypoints)
         moved: dict[int, MovedStop] = {}
         for _ in range(STOP_PASSES):
-            motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
-            stop_q = self._stop_configurations(arm, waypoints, motions)
-            contexts = self._contexts(arm, waypoints, motions, stop_q, scene)
-            contexts_of: dict[int, list] = {}
-            for motion, ctx in zip(motions, contexts, strict=True):
-                for index in (motion.start, motion.end):
-                    if is_gripper_event(waypoints, index):
-                        contexts_of.setdefault(index, []).append(ctx)
-            for index, stop_contexts in list(contexts_of.items()):
-                if any(c.attachment is not None and c.attachment.obj.kind == "pen"
-                       for c in stop_contexts):
-                    del contexts_of[index]  # the strokes assume the pen held as the task has it
-            touching = stops_in_contact(arm, stop_q, contexts_of)
+            touching, contexts_of = self._touching(arm, waypoints, problem.scene)
             changed = False
             for index, was in touching.items():
                 before = waypoints[index]
@@ -167,6 +155,31 @@ class OptimisedPlanner:
             if not changed:
                 break
         return waypoints, [moved[i] for i in sorted(moved)]
+
+    def stops_left_in_contact(self, problem: PlanningProblem) -> dict[str, str]:
+        """{stop name: "body with object, -x.x mm"} for the grasps and releases still in
+        contact once turned as far as they may be: motions no path can mend."""
+        waypoints, _ = self._clear_stops(problem)
+        touching, _ = self._touching(problem.arm, waypoints, problem.scene)
+        return {waypoints[i].name: was for i, was in touching.items()}
+
+    def _touching(self, arm, waypoints, scene) -> tuple[dict[int, str], dict[int, list]]:
+        """The gripper events (grasps, releases) in contact, and each one's stage contexts
+        (the motion that reaches it and the one that leaves)."""
+        s = self.settings
+        motions = split_motions(waypoints, s.free_intervals, s.vertical_intervals, s.rise)
+        stop_q = self._stop_configurations(arm, waypoints, motions)
+        contexts = self._contexts(arm, waypoints, motions, stop_q, scene)
+        contexts_of: dict[int, list] = {}
+        for motion, ctx in zip(motions, contexts, strict=True):
+            for index in (motion.start, motion.end):
+                if is_gripper_event(waypoints, index):
+                    contexts_of.setdefault(index, []).append(ctx)
+        for index, stop_contexts in list(contexts_of.items()):
+            if any(c.attachment is not None and c.attachment.obj.kind == "pen"
+                   for c in stop_contexts):
+                del contexts_of[index]  # the strokes assume the pen held as the task has it
+        return stops_in_contact(arm, stop_q, contexts_of), contexts_of
 
     @staticmethod
     def _stop_configurations(arm, waypoints, motions: list[Motion]) -> dict[int, np.ndarray]:
