@@ -6,9 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tenaci_opt.batch.layouts import SCENE, layout_text
 from tenaci_opt.optimise.knot_functions import box_distance_expr, link5_expr, tcp_expr
 from tenaci_opt.optimise.motions import split_motions
 from tenaci_opt.optimise.solve import OptimiserSettings
+from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners import PlanningProblem
 from tenaci_opt.planners.optimised import OptimisedPlanner
 from tenaci_opt.program.tasks import build_program, task_scene
@@ -314,3 +316,30 @@ def test_strokes_and_a_casadi_without_fatrop_go_to_ipopt(monkeypatch, planned):
     assert solve._solvers(transfer, replace(settings, solver="ipopt")) == ("ipopt",)
     monkeypatch.setattr(solve, "has_fatrop", lambda: False)
     assert solve._solvers(transfer, settings) == ("ipopt",)
+
+
+def below_stops(plan, arm) -> float:
+    """The deepest any set-point goes below a stop it leaves or reaches while straight above
+    or under it (m; 0 when none)."""
+    deepest = 0.0
+    for k, stage in enumerate(plan.stages):
+        ends = [plan.waypoints[stage.waypoint]]
+        if k > 0:
+            ends.append(plan.waypoints[plan.stages[k - 1].waypoint])
+        tcp = arm.pose(stage.q)[:, :3]
+        for stop in (w for w in ends if w.role is Role.STOP):
+            above = np.linalg.norm(tcp[:, :2] - stop.pose[:2], axis=1) < 0.001
+            deepest = max(deepest, float(np.max(stop.z - tcp[above, 2], initial=0.0)))
+    return deepest
+
+
+def test_legs_never_dip_below_their_stop(arm, tmp_path):
+    """A rotation's level place that went 0.2 mm under its own height before the legs kept
+    their stop's height (generated layout 12 of seed 1): the fingers brushed the floor."""
+    path = tmp_path / "stack.toml"
+    path.write_text(layout_text("stack", [(-0.2, -0.05), (0.175, 0.0), (-0.175, 0.1)],
+                                ["down", "back", "front"], [(-0.1, 0.225)], "dips", SCENE))
+    planned = plan_task(path, "optimised", arm)
+    assert planned.plan.settings["optimiser"]["fallbacks"] == 0
+    assert below_stops(planned.plan, arm) < 1e-6
+    assert planned.plan.verification.passed, planned.plan.verification.summary
