@@ -85,6 +85,13 @@ def toppra_duration(q: np.ndarray, limits) -> float:
     return float(trajectory.duration) if trajectory is not None else float("nan")
 
 
+def jerk_cost(q0, q1, limits) -> float:
+    """How much longer ruckig's exact rest-to-rest optimum between q0 and q1 takes with the
+    jerk bound than without it: what the jerk-blind TOPP-RA term of the bound never charges."""
+    free = replace(limits, jerk=tuple(np.array(limits.jerk) * 1e4))
+    return ruckig_duration(q0, q1, limits) / ruckig_duration(q0, q1, free)
+
+
 def ruckig_duration(q0, q1, limits) -> float:
     from ruckig import InputParameter, Ruckig, Trajectory
 
@@ -158,8 +165,8 @@ def main() -> None:
 
     print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'transit mm':>12}"
           f"{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}{'fallbk':>7}"
-          f"{'vs bound med/max':>18}")
-    all_solves, all_ratios = [], []
+          f"{'vs bound med/max':>18}{'jerk cost':>10}")
+    all_solves, all_ratios, all_jerk_costs, exact_ratios = [], [], [], []
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
@@ -167,17 +174,22 @@ def main() -> None:
         task_seconds = time.perf_counter() - started
         report = optimised.plan.settings["optimiser"]["motions"]
         solves = [m["solve_s"] * 1000 for m in report if "solve_s" in m]
-        ratios = []
+        ratios, jerk_costs = [], []
         for stage in optimised.plan.stages:
             if stage.interpolation != "optimised" or stage.duration < 1e-6 or \
                     np.ptp(stage.q, axis=0).max() < 1e-6:
                 continue
             # TOPP-RA finds nothing on some very short strokes (nan): ruckig's bound alone
-            bound = float(np.fmax(toppra_duration(stage.q, arm.limits),
-                                  ruckig_duration(stage.q[0], stage.q[-1], arm.limits)))
+            toppra = toppra_duration(stage.q, arm.limits)
+            ruckig = ruckig_duration(stage.q[0], stage.q[-1], arm.limits)
+            bound = float(np.fmax(toppra, ruckig))
             ratios.append(stage.duration / bound)
+            if not toppra > ruckig:  # the bound is ruckig's exact jerk-limited optimum
+                exact_ratios.append(stage.duration / bound)
+            jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits))
         all_solves += solves
         all_ratios += ratios
+        all_jerk_costs += jerk_costs
 
         def mm(planned, key):
             value = planned.plan.verification.details[key]
@@ -191,13 +203,20 @@ def main() -> None:
         fallbacks = optimised.plan.settings["optimiser"]["fallbacks"]
         print(f"{path.stem:<26}{scaled.plan.duration:>9.2f}{optimised.plan.duration:>9.2f}"
               f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{transit:>12}"
-              f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}")
+              f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}"
+              f"{np.median(jerk_costs) if jerk_costs else np.nan:>10.3f}")
     print("transit mm: minimum FCL clearance away from the grasp and release legs (where the "
           "5 mm margin applies), baseline-scaled / optimised;\nanywhere mm: including those "
-          "legs and the stops the task fixed")
+          "legs and the stops the task fixed;\njerk cost: median over the motions of ruckig's "
+          "rest-to-rest optimum between the motion's ends with the jerk bound / without it")
     if all_solves:
         print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30), optimised / "
-              f"lower bound median {np.median(all_ratios):.3f} (goal 1.05)\n")
+              f"lower bound median {np.median(all_ratios):.3f} (goal 1.05); the jerk bound "
+              f"lengthens ruckig's own optimum between the same ends by a median "
+              f"{np.median(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "
+              f"on the {len(exact_ratios)} of {len(all_ratios)} motions where ruckig's term "
+              f"is the larger (an exact jerk-limited optimum, though of a path without the "
+              f"legs) the median is {np.median(exact_ratios):.3f}\n")
 
     solver_table(arm, [p for p in paths if p.stem in ("2a-demo-day", "2b-demo-day",
                                                       "2c-demo-day", "3-demo-day")])

@@ -29,6 +29,7 @@ from .tracking import DrawingAccuracy, drawing_accuracy, stroke_accuracy
 REFERENCE_BAUD = 115_200
 SLOWEST_PACE = 0.1  # strokes ten times slower than the optimiser's fastest
 MIN_CORRIDOR_MM = 0.1  # narrower stroke corridors take minutes to plan (0.03 mm: 140 s)
+PACE_STEPS = 5  # halvings (in log scale) of the whole drawing's pace: within 4% of the best
 # m from the TCP to the pen tip (the TCP's height while drawing): a pitch error moves the tip
 # this much
 PEN_LENGTH = BaselineParams.pen_z
@@ -115,11 +116,16 @@ def _optimised(task: str | Path, arm: Arm, pace: float, params: ServoParams | No
 def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
                    params: ServoParams | None = None, rounds: int = 6) -> TradeoffPoint:
     """The fastest optimised drawing whose simulated pen tip keeps `bound` that these rounds
-    find: the strokes planned within a third of the bound's max (0.1 to 0.5 mm); then, round
-    by round, each stroke the model draws outside the bound slowed down by what it misses by
-    (the servos' error grows about as the square of a stroke's speed: the pull of its
-    curves, the lag at its corners), the others left as fast as they are."""
-    corridor = float(np.clip(bound.max_mm / 3, MIN_CORRIDOR_MM, 0.5))
+    find. The strokes are planned within a third of the bound's max (0.1 to 0.5 mm; below
+    0.1 mm only the strokes put onto their lines can keep it, and the NLP keeps its usual 0.5
+    mm). Then two searches, the faster answer kept: the whole drawing's pace, halved in
+    log-scale steps between the slowest that keeps the bound and the fastest that does not;
+    and, round by round from full pace, each stroke the model draws outside the bound slowed
+    down by what it misses by (the servos' error grows about as the square of a stroke's
+    speed: the pull of its curves, the lag at its corners), the others left as fast as they
+    are."""
+    corridor = bound.max_mm / 3
+    corridor = 0.5 if corridor < MIN_CORRIDOR_MM else min(corridor, 0.5)
     point, strokes = _optimised(task, arm, 1.0, params, None, corridor, None)
     if bound.holds(point.rms_mm, point.max_mm):
         return point
@@ -130,6 +136,14 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
             f"{bound.max_mm} mm: even at pace {SLOWEST_PACE} the model draws with rms "
             f"{best.rms_mm:.3f} mm, max {best.max_mm:.3f} mm (strokes planned within "
             f"{corridor:.2f} mm); ask for at least that")
+    keeps, misses = SLOWEST_PACE, 1.0
+    for _ in range(PACE_STEPS):
+        pace = float(np.sqrt(keeps * misses))
+        tried = optimised_point(task, arm, pace, params, corridor_mm=corridor)
+        if bound.holds(tried.rms_mm, tried.max_mm):
+            keeps, best = pace, tried
+        else:
+            misses = pace
     paces: dict[str, float] = {}
     for _ in range(rounds):
         for name, factor in _tightening(bound, point, strokes).items():

@@ -199,7 +199,9 @@ def test_a_pen_may_touch_the_paper_but_not_go_into_it(planned, arm):
     plan, scene = result.plan, result.scene
     assert plan.verification.passed, plan.verification.summary
     transit = plan.verification.details["clearance"]["min_clearance_in_transit"]
-    assert transit["clearance_m"] >= 0.005 and not transit["body"].startswith("carried")
+    # the pen on the paper is no transit (the pen may pass near the base on its way)
+    assert transit["clearance_m"] >= 0.005
+    assert not (transit["body"] == "carried pen" and transit["object"] == "floor")
     # The pen's solid stops 3 mm short of its tip (the tip gives a little on the paper), so
     # it passes 2.5 mm above the board; the drawing 4 mm lower puts the pen into the board.
     k = stage_ending_at(plan, "draw lift off")

@@ -37,6 +37,9 @@ class OptimiserSettings:
     margin: float = 0.005  # clearance FCL must find, m
     cushion: float = 0.0005  # the spheres keep margin + cushion, so rounding cannot fail it
     tolerance_xy: float = 0.0005  # vertical legs and strokes, m
+    # m off the vertical a pen's legs may stray: the pen inks its last half millimetre down
+    # and its first up, on the stroke only if straight above its stop
+    pen_leg_tolerance: float = 0.00001
     tolerance_pitch: float = 0.002  # rad, on strokes (the pen tip moves 78 mm x the error)
     vertical_pitch: float = 0.3  # rad the pitch may change along a vertical leg
     # m of straight vertical retreat and approach at a grasp or release: as much as the site
@@ -194,7 +197,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         boxes.yaws[pairs.box], pairs.relief.T.ravel(order), floor_relief.T.ravel(order),
         link_relief.T.ravel(order), [settings.margin + settings.cushion],
         [v_max.min(), a_max.min(), j_max.min()], v_max,
-        [settings.tolerance_xy, settings.tolerance_xy, settings.tolerance_pitch,
+        [_leg_tolerance(spheres, settings), settings.tolerance_xy, settings.tolerance_pitch,
          _vertical_pitch(spheres, settings)],
         [settings.smoothness],
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
@@ -214,6 +217,11 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
             break
     Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name)
+
+
+def _leg_tolerance(spheres: Spheres, settings: OptimiserSettings) -> float:
+    """How far off the vertical a leg may stray: a pen's, hardly at all."""
+    return settings.pen_leg_tolerance if spheres.pen_tip.any() else settings.tolerance_xy
 
 
 def _vertical_pitch(spheres: Spheres, settings: OptimiserSettings) -> float:
