@@ -6,7 +6,8 @@
 - baseline: the reference's knobs, set-point period 0.1 / 0.05 s and a uniform time scale,
   streamed the coursework's way (every set-point a goal, 200/50 ms profile, 115200 Bd);
 - optimised: the optimiser's drawing at decreasing paces, streamed with ruckig (10 ms, 30/10 ms
-  profile, 1 Mbps), and its fastest drawing under tracking bounds (solve-simulate-tighten).
+  profile, 1 Mbps), and its fastest drawing under tracking bounds (each stroke's own pace,
+  found by halving: solve, simulate, adjust).
 
 Goal (issue 5): the optimised drawing reaches the accuracy the model gives the reference's
 27 s drawing in at most a third of the time the baseline needs for it.
@@ -34,7 +35,7 @@ from tenaci_opt.streaming import stream_plan
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 TASK_TIMES = (7.1, 9.0, 11.0, 15.0, 20.0, 27.0)  # s: 7.1 is the reference's own timing
-PACES = (1.0, 0.7, 0.5, 0.35)
+PACES = (1.0, 0.7, 0.5, 0.35, 0.2)
 
 
 def row(point) -> str:
@@ -82,9 +83,11 @@ def main() -> None:
               "for that rms")
         bounds = [TrackingBound(0.5, 1.5), TrackingBound(reference_27.rms_mm,
                                                          reference_27.max_mm)]
+        series[f"{task} optimised, fastest within a bound"] = within = []
         for bound in bounds:
             try:
-                best = fastest_within(path, arm, bound, rounds=4)
+                best = fastest_within(path, arm, bound)
+                within.append(best)
                 ratio = best.task_time / baseline_needs
                 print(f"  fastest optimised within rms {bound.rms_mm:.3f} / max "
                       f"{bound.max_mm:.3f} mm: {best.task_time:.2f} s ({best.setting}; rms "

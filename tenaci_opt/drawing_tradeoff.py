@@ -4,8 +4,8 @@
   coursework's way (every set-point a goal, Profile Velocity 200 ms, Profile Acceleration
   50 ms, at 115200 Bd as the lab robots ran).
 - The optimiser's minimum-time drawing under a tracking bound: solve, stream with ruckig
-  (10 ms, 30/10 ms profile, 1 Mbps), simulate, and slow down the strokes the simulated pen
-  tip draws outside the bound (`stroke_paces`), a bounded number of rounds.
+  (10 ms, 30/10 ms profile, 1 Mbps), simulate, and find each stroke's own pace
+  (`stroke_paces`) by halving, a bounded number of rounds.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from .tracking import DrawingAccuracy, drawing_accuracy, stroke_accuracy
 REFERENCE_BAUD = 115_200
 SLOWEST_PACE = 0.1  # strokes ten times slower than the optimiser's fastest
 MIN_CORRIDOR_MM = 0.1  # narrower stroke corridors take minutes to plan (0.03 mm: 140 s)
-PACE_STEPS = 5  # halvings (in log scale) of the whole drawing's pace: within 4% of the best
+PEN_LEG_TOLERANCE = 0.00001  # m: the pen comes down onto its stroke and leaves it straight
+PACE_STEPS = 6  # halvings (in log scale) of a stroke's pace between 0.1 and 1: within 4%
 # m from the TCP to the pen tip (the TCP's height while drawing): a pitch error moves the tip
 # this much
 PEN_LENGTH = BaselineParams.pen_z
@@ -94,7 +95,8 @@ def _optimised(task: str | Path, arm: Arm, pace: float, params: ServoParams | No
     params = params or ServoParams()
     stroke_paces = dict(stroke_paces or {})
     settings = replace(OptimiserSettings(), drawing_pace=pace,
-                       stroke_paces=tuple(sorted(stroke_paces.items())))
+                       stroke_paces=tuple(sorted(stroke_paces.items())),
+                       pen_leg_tolerance=PEN_LEG_TOLERANCE)
     if corridor_mm is not None:
         settings = replace(settings, tolerance_xy=corridor_mm / 1000,
                            tolerance_pitch=min(settings.tolerance_pitch,
@@ -114,16 +116,15 @@ def _optimised(task: str | Path, arm: Arm, pace: float, params: ServoParams | No
 
 
 def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
-                   params: ServoParams | None = None, rounds: int = 6) -> TradeoffPoint:
+                   params: ServoParams | None = None, rounds: int = PACE_STEPS) -> TradeoffPoint:
     """The fastest optimised drawing whose simulated pen tip keeps `bound` that these rounds
     find. The strokes are planned within a third of the bound's max (0.1 to 0.5 mm; below
     0.1 mm only the strokes put onto their lines can keep it, and the NLP keeps its usual 0.5
-    mm). Then two searches, the faster answer kept: the whole drawing's pace, halved in
-    log-scale steps between the slowest that keeps the bound and the fastest that does not;
-    and, round by round from full pace, each stroke the model draws outside the bound slowed
-    down by what it misses by (the servos' error grows about as the square of a stroke's
-    speed: the pull of its curves, the lag at its corners), the others left as fast as they
-    are."""
+    mm). Each stroke (from corner to corner: the pen rests at each) gets its own pace: one the
+    model draws within the bound at full pace keeps it; for the others, round by round, all
+    in one plan, each pace is halved in log scale between the slowest that kept the bound on
+    that stroke (its own rms and max) and the fastest that did not. Every stroke within the
+    bound puts the whole drawing within it, but for the pen's landings and lifts."""
     corridor = bound.max_mm / 3
     corridor = 0.5 if corridor < MIN_CORRIDOR_MM else min(corridor, 0.5)
     point, strokes = _optimised(task, arm, 1.0, params, None, corridor, None)
@@ -136,39 +137,25 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
             f"{bound.max_mm} mm: even at pace {SLOWEST_PACE} the model draws with rms "
             f"{best.rms_mm:.3f} mm, max {best.max_mm:.3f} mm (strokes planned within "
             f"{corridor:.2f} mm); ask for at least that")
-    keeps, misses = SLOWEST_PACE, 1.0
-    for _ in range(PACE_STEPS):
-        pace = float(np.sqrt(keeps * misses))
-        tried = optimised_point(task, arm, pace, params, corridor_mm=corridor)
-        if bound.holds(tried.rms_mm, tried.max_mm):
-            keeps, best = pace, tried
-        else:
-            misses = pace
-    paces: dict[str, float] = {}
+    drawn = {name: a for name, a in strokes.items() if a.samples}
+    keeps = {name: 1.0 if _within(bound, a) else SLOWEST_PACE for name, a in drawn.items()}
+    misses = dict.fromkeys(keeps, 1.0)
     for _ in range(rounds):
-        for name, factor in _tightening(bound, point, strokes).items():
-            paces[name] = max(SLOWEST_PACE, paces.get(name, 1.0) * factor)
+        paces = {name: float(np.sqrt(keeps[name] * misses[name])) if keeps[name] < 1 else 1.0
+                 for name in keeps}
         point, strokes = _optimised(task, arm, 1.0, params, None, corridor, paces)
-        if bound.holds(point.rms_mm, point.max_mm):
-            return point if point.task_time < best.task_time else best
+        if bound.holds(point.rms_mm, point.max_mm) and point.task_time < best.task_time:
+            best = point
+        for name, pace in paces.items():
+            if pace < 1 and name in strokes and _within(bound, strokes[name]):
+                keeps[name] = pace
+            elif pace < 1:
+                misses[name] = pace
+    point = optimised_point(task, arm, 1.0, params, corridor_mm=corridor, stroke_paces=keeps)
+    if bound.holds(point.rms_mm, point.max_mm) and point.task_time < best.task_time:
+        best = point
     return best
 
 
-def _tightening(bound: TrackingBound, point: TradeoffPoint,
-                strokes: dict[str, DrawingAccuracy]) -> dict[str, float]:
-    """By how much to slow down which strokes: each whose own max is over the bound's, and,
-    when the whole drawing's rms is over, each whose rms is; by the square root of what it
-    misses by (error about as speed squared), a little more for luck. If no stroke is to
-    blame (the landings, the mix), all of them a little."""
-    factors = {}
-    for name, a in strokes.items():
-        if not a.samples:
-            continue
-        short = 1.0
-        if a.max_mm > bound.max_mm:
-            short = bound.max_mm / a.max_mm
-        if point.rms_mm > bound.rms_mm and a.rms_mm > bound.rms_mm:
-            short = min(short, bound.rms_mm / point.rms_mm)
-        if short < 1.0:
-            factors[name] = float(np.clip(0.97 * np.sqrt(short), 0.5, 0.97))
-    return factors or {name: 0.95 for name, a in strokes.items() if a.samples}
+def _within(bound: TrackingBound, accuracy: DrawingAccuracy) -> bool:
+    return accuracy.samples > 0 and bound.holds(accuracy.rms_mm, accuracy.max_mm)

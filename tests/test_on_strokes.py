@@ -47,7 +47,7 @@ def test_a_fillet_on_short_chords_takes_at_most_half_of_each():
 
 
 def test_a_slow_drawing_puts_the_pen_on_its_strokes(arm):
-    settings = replace(OptimiserSettings(), drawing_pace=0.2)
+    settings = replace(OptimiserSettings(), drawing_pace=0.2, pen_leg_tolerance=1e-5)
     plan = plan_task(REPO / "tasks" / "3-demo-day.toml", OptimisedPlanner(settings), arm).plan
     assert plan.verification.passed, plan.verification.summary
     tip = _pen_tip_in_link5(arm, plan)
@@ -55,6 +55,6 @@ def test_a_slow_drawing_puts_the_pen_on_its_strokes(arm):
     tips = body_frames(arm, q, 0.0).frames["link5"] @ tip
     inked = tips[:, 2] <= 0.0005
     off = _distance_to_polylines(tips[inked, :2], _strokes(plan))
-    # the arc's chords rounded by one of the fillets, the lines and the legs exact (the NLP
-    # alone keeps its 0.5 mm corridor)
+    # the arc's chords rounded by one of the fillets, the lines exact, the legs within 10 um
+    # (the NLP alone keeps its 0.5 mm corridor)
     assert off.max() <= max(FILLETS) + 1e-6

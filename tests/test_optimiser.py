@@ -39,10 +39,17 @@ def test_motions_split_at_stops_with_vertical_legs_at_grasps(planned):
 def test_drawing_motions_follow_segments(planned):
     waypoints = list(planned(REPO / "tasks" / "3-demo-day.toml").program.waypoints)
     drawing = [m for m in split_motions(waypoints) if m.phases[0].kind == "segment"]
-    assert len(drawing) == 1
-    phases = drawing[0].phases
-    for a, b in zip(phases, phases[1:], strict=False):
-        np.testing.assert_array_equal(a.end_pose, b.start_pose)
+    # one motion from corner to corner: the three lines of stroke 1, then the arc's chords
+    assert [len(m.phases) for m in drawing] == [1, 1, 1, 48]
+    for before, after in zip(drawing, drawing[1:], strict=False):
+        assert before.end == after.start
+    for motion in drawing:
+        assert waypoints[motion.end].role is Role.PASS_THROUGH
+        phases = motion.phases
+        for a, b in zip(phases, phases[1:], strict=False):
+            np.testing.assert_array_equal(a.end_pose, b.start_pose)
+            assert not a.rest_after  # the pen passes through
+        assert phases[-1].rest_after and all(p.kind == "segment" for p in phases)
 
 
 def jacobian_check(function, point, step=1e-6):

@@ -8,8 +8,6 @@ import pytest
 from tenaci_opt.drawing_tradeoff import (
     TrackingBound,
     TrackingBoundError,
-    TradeoffPoint,
-    _tightening,
     baseline_point,
     fastest_within,
     optimised_point,
@@ -26,7 +24,6 @@ from tenaci_opt.servo.model import ServoResponse
 from tenaci_opt.streaming import stream_plan
 from tenaci_opt.tracking import (
     INKS,
-    DrawingAccuracy,
     _distance_to_polylines,
     _pen_tip_in_link5,
     drawing_accuracy,
@@ -62,9 +59,9 @@ def line_deviation_mm(arm, plan) -> float:
     """The largest distance (mm) of the planned pen tip from the demo-day pattern's lines AB,
     BC, CD while it draws them (away from the arc DE)."""
     lines = np.array([[-0.175, 0.100], [-0.175, 0.200], [-0.125, 0.150], [-0.175, 0.150]])
-    (k,) = [k for k, s in enumerate(plan.stages)
-            if plan.waypoints[s.waypoint].role is Role.PASS_THROUGH]  # the stroke
-    t = np.arange(plan.stage_starts[k], plan.stage_ends[k], 0.001)
+    drawing = [k for k, s in enumerate(plan.stages)
+               if plan.waypoints[s.waypoint].role is Role.PASS_THROUGH]  # corner to corner
+    t = np.arange(plan.stage_starts[drawing[0]], plan.stage_ends[drawing[-1]], 0.001)
     q = PlanTrajectory.of(plan).state(t)[0]
     tips = (body_frames(arm, q, 0.0).frames["link5"] @ _pen_tip_in_link5(arm, plan))[:, :2]
     off_arc = np.abs(np.linalg.norm(tips - [-0.175, 0.175], axis=1) - 0.025) > 1.5e-3
@@ -157,27 +154,13 @@ def test_each_stroke_has_its_own_accuracy(planned, arm):
     assert max(a.max_mm for a in strokes.values()) <= whole.max_mm
 
 
-def test_the_strokes_the_servos_draw_worst_are_slowed_down():
-    bound = TrackingBound(0.3, 0.9)
-    point = TradeoffPoint("optimised", "", 5.0, 4.0, rms_mm=0.35, max_mm=1.2)
-    strokes = {"wide": DrawingAccuracy(0.1, 0.4, 1.0, 100),  # within the bound
-               "tight arc": DrawingAccuracy(0.6, 1.2, 1.0, 100),  # over in rms and max
-               "lifted": DrawingAccuracy(float("nan"), float("nan"), 1.0, 0)}
-    factors = _tightening(bound, point, strokes)
-    assert set(factors) == {"tight arc"}
-    # by the worse of the two: its max, 0.9 / 1.2 of what it is
-    assert factors["tight arc"] == pytest.approx(0.97 * np.sqrt(0.9 / 1.2))
-    # nothing to blame on one stroke: all of them, a little
-    within = TradeoffPoint("optimised", "", 5.0, 4.0, rms_mm=0.35, max_mm=0.8)
-    calm = {"a": DrawingAccuracy(0.2, 0.8, 1.0, 100), "b": DrawingAccuracy(0.25, 0.8, 1.0, 9)}
-    assert _tightening(bound, within, calm) == {"a": 0.95, "b": 0.95}
-
-
 def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm):
     task = REPO / "tasks" / "3-demo-day.toml"
     default = planned(task, "optimised").plan
-    (stroke,) = [s for s in default.stages
-                 if default.waypoints[s.waypoint].role is Role.PASS_THROUGH]
+    strokes = [s for s in default.stages
+               if default.waypoints[s.waypoint].role is Role.PASS_THROUGH]
+    assert len(strokes) == 4  # three lines, corner to corner, and the arc
+    stroke = strokes[-1]
     slow = OptimisedPlanner(replace(OptimiserSettings(), stroke_paces=((stroke.name, 0.5),)))
     plan = plan_task(task, slow, arm).plan
     assert plan.verification.passed, plan.verification.summary
@@ -191,6 +174,7 @@ def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm)
 def test_the_fastest_drawing_within_a_bound_keeps_it_slowing_only_what_it_must(arm):
     bound = TrackingBound(0.4, 1.0)  # the demo-day pattern at full speed: about 0.46 / 1.2
     best = fastest_within(DRAWING, arm, bound, rounds=3)
+    # the lines are drawn within it at full pace, the arc is not
     assert bound.holds(best.rms_mm, best.max_mm)
     assert "strokes at" in best.setting  # single strokes slowed down, not the whole drawing
     everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3)

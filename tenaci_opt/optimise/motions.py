@@ -10,7 +10,8 @@ A motion runs from one stop to the next at rest. Its phases carry its path const
 A stop is a grasp or release site when the gripper command changes there; a pen-down stop
 (drawing points follow it) gets a vertical approach too. A stroke's last drawing point ends a
 motion like a stop (the pen rests there: it leaves the paper straight up), and the motion
-from it starts with a vertical retreat.
+from it starts with a vertical retreat; so does each corner of a stroke, where the pen rests
+too (a motion between two corners is a straight line, or the chords of a curve).
 """
 
 from __future__ import annotations
@@ -104,6 +105,18 @@ def _stroke_phases(points: list[np.ndarray]) -> tuple[Phase, ...]:
     return tuple(phases)
 
 
+def _between_rests(start: int, phases: tuple[Phase, ...]) -> list[Motion]:
+    """A stroke's segments (from waypoint `start`, one per drawing point) as one motion per
+    stretch between two rests: the pen stops at each corner anyway, and each stretch can then
+    be drawn at its own pace (a line fast, an arc slowly)."""
+    motions, first = [], 0
+    for k, phase in enumerate(phases):
+        if phase.rest_after or k == len(phases) - 1:
+            motions.append(Motion(start + first, start + k + 1, phases[first:k + 1]))
+            first = k + 1
+    return motions
+
+
 def split_motions(waypoints: list[Waypoint], free_intervals: int = 16,
                   vertical_intervals: int = 4, rise: float = 0.03) -> list[Motion]:
     motions = []
@@ -116,7 +129,7 @@ def split_motions(waypoints: list[Waypoint], free_intervals: int = 16,
             continue
         drawn = waypoints[end].role is Role.PASS_THROUGH or bool(inner)
         if drawn and all(w.role is Role.PASS_THROUGH for w in inner):
-            motions.append(Motion(start, end, _stroke_phases([a, *(w.pose for w in inner), b])))
+            motions += _between_rests(start, _stroke_phases([a, *(w.pose for w in inner), b]))
             continue
         phases = []
         if is_gripper_event(waypoints, start) or ends_stroke(waypoints, start):

@@ -1,17 +1,16 @@
 """The straight lines of a stroke drawn exactly: their set-points put onto the lines.
 
 The NLP keeps the pen within a corridor of each segment at the knots and halfway between
-them, and a minimum-time solution uses the corridor. Between two corners the pen stops at
-(the NLP's knots there are pinned to the corners, `solve_motion`) the line is what drawing
-wants: each set-point of such a segment is moved to the nearest point of the line (same
-pitch) and solved back to joints on its branch. The move is at most the corridor (0.5 mm by
-default: a few mrad) and smooth along the line, and both ends stay put. Segments the pen
-passes through without stopping (an arc's chords) keep the NLP's path: put onto the chords
-they would bend within one set-point, which breaks the jerk bound; asked to (`fillet`), a
-chain of them goes onto the chords with each joint between two rounded by an arc that strays
-at most `fillet` m from them: smooth enough for a slow drawing (the planner tries the
-`FILLETS` in turn). A stage whose moved set-points would break a limit (with the NLP's own
-headroom) keeps the NLP's.
+them, and a minimum-time solution uses the corridor. A drawing motion runs between two
+corners the pen stops at (`motions`): a single segment is a line, and what drawing wants is
+the line itself: each set-point is moved to the nearest point of the line (same pitch) and
+solved back to joints on its branch. The move is at most the corridor (0.5 mm by default: a
+few mrad) and smooth along the line, and both ends stay put. The chords of a curve, passed
+through without stopping, cannot go onto the chords themselves (they would bend within one
+set-point, which breaks the jerk bound), but onto the chords with each joint rounded by an
+arc that strays at most a `fillet` from them: smooth enough for a slow drawing (the planner
+tries the `FILLETS` in turn). A stage whose moved set-points would break a limit (with the
+NLP's own headroom) keeps the NLP's.
 """
 
 from __future__ import annotations
@@ -30,67 +29,31 @@ FILLETS = (0.000005, 0.00001, 0.00002)
 FILLET_POINTS = 17  # points along each fillet (odd: its middle, the farthest from the chords)
 
 
-def phase_of_times(motion: Motion, h: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """(n,) index of the phase each time (s from the motion's start) falls in."""
-    counts = np.cumsum([p.intervals for p in motion.phases])
-    ends = np.concatenate([[0.0], np.cumsum(h)])[counts]
-    return np.minimum(np.searchsorted(ends, times, side="left"), len(motion.phases) - 1)
-
-
-def straight_between_stops(motion: Motion) -> np.ndarray:
-    """(phases,) True for a segment that starts and ends at rest (a motion starts and ends
-    at rest; inside it, a phase with `rest_after` ends at a corner)."""
-    rests = [p.rest_after for p in motion.phases[:-1]]
-    return np.array([p.kind == "segment" and starts and ends for p, starts, ends
-                     in zip(motion.phases, [True, *rests], [*rests, True], strict=True)])
-
-
-def onto_strokes(arm: Arm, motion: Motion, h: np.ndarray, times: np.ndarray,
-                 q: np.ndarray, fillet: float | None = None) -> np.ndarray:
-    """q (n, 4) at `times` with every set-point of a straight segment between stops on its
-    line, and given a `fillet` (m) every set-point of a chain of chords on the chords rounded
-    by it; unchanged where a moved pose has no valid branch."""
-    phase = phase_of_times(motion, h, times)
+def onto_strokes(arm: Arm, motion: Motion, q: np.ndarray,
+                 fillet: float | None = None) -> np.ndarray:
+    """The set-points q (n, 4) of a drawing motion on its line, or given a `fillet` (m) on
+    its chords rounded by it; unchanged for other motions, and where a moved pose has no
+    valid branch."""
+    path = _path(motion, fillet)
+    if path is None:
+        return q
     pose = arm.pose(q)
-    target = pose.copy()
-    moved = np.zeros(len(times), dtype=bool)
-    for phases, line, pitch in _runs(motion, fillet):
-        mine = np.isin(phase, phases)
-        target[mine, :3] = _nearest_on(line, pose[mine, :3])
-        target[mine, 3] = pitch
-        moved |= mine
-    if not moved.any():
-        return q
-    choice = arm.ik_nearest(target[moved], q[moved])
-    if not np.all(choice.valid):
-        return q
-    out = q.copy()
-    out[moved] = choice.q
-    return out
+    target = np.column_stack([_nearest_on(path, pose[:, :3]),
+                              np.full(len(q), motion.phases[0].start_pose[3])])
+    choice = arm.ik_nearest(target, q)
+    return choice.q if np.all(choice.valid) else q
 
 
-def _runs(motion: Motion, fillet: float | None
-          ) -> list[tuple[list[int], np.ndarray, float]]:
-    """The phases to move, the polyline (k, 3) to move their set-points onto, and their
-    pitch: each straight segment between stops, and given a `fillet` each chain of segments
-    the pen passes through without stopping, its joints rounded."""
-    straight = straight_between_stops(motion)
-    runs, chain = [], []
-    for i, phase in enumerate(motion.phases):
-        if straight[i]:
-            runs.append(([i], np.stack([phase.start_pose[:3], phase.end_pose[:3]]),
-                         float(phase.start_pose[3])))
-            continue
-        if phase.kind == "segment":
-            chain.append(i)
-        if chain and (phase.kind != "segment" or phase.rest_after or i == len(motion.phases) - 1):
-            if fillet is not None:
-                corners = [motion.phases[k].start_pose[:3] for k in chain]
-                runs.append((chain, filleted(np.stack(
-                    [*corners, motion.phases[chain[-1]].end_pose[:3]]), fillet),
-                    float(motion.phases[chain[0]].start_pose[3])))
-            chain = []
-    return runs
+def _path(motion: Motion, fillet: float | None) -> np.ndarray | None:
+    """The polyline (k, 3) a drawing motion's set-points go onto: the line of a single
+    segment (corner to corner), the chords of several rounded by `fillet` (none without)."""
+    phases = motion.phases
+    if not all(p.kind == "segment" for p in phases):
+        return None
+    points = np.stack([p.start_pose[:3] for p in phases] + [phases[-1].end_pose[:3]])
+    if len(phases) == 1:
+        return points
+    return None if fillet is None else filleted(points, fillet)
 
 
 def filleted(points: np.ndarray, deviation: float) -> np.ndarray:

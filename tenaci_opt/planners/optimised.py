@@ -104,11 +104,9 @@ class OptimisedPlanner:
 
     def _stage(self, arm, motion: Motion, solution: MotionSolution, waypoints,
                period: float) -> Stage:
-        """The solved motion as set-points, every period and at the end (the stop). Not at the
-        instants the pen rests at a stroke's corners: a set-point off the period's grid makes
-        the set-points' finite differences read the jerk high (9% on 3-enjoy's letters), and
-        the spline through the grid keeps the corners anyway (the strokes' tolerance test).
-        The lines between corners put exactly onto them where that keeps the limits."""
+        """The solved motion as set-points, every period and at the end (the stop, or the
+        corner of a stroke). A drawing motion's set-points put exactly onto its line, or
+        onto its chords with their joints rounded, where that keeps the limits."""
         s = self.settings
         times = np.unique(np.append(sample_times(solution.duration, period), solution.duration))
         times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
@@ -116,7 +114,7 @@ class OptimisedPlanner:
                       interpolation="optimised", name=waypoints[motion.end].name,
                       waypoint=motion.end)
         for fillet in (*FILLETS, None):  # the chords too, where that keeps the limits
-            on_lines = onto_strokes(arm, motion, solution.h, times, stage.q, fillet)
+            on_lines = onto_strokes(arm, motion, stage.q, fillet)
             if on_lines is stage.q:
                 continue
             exact = replace(stage, q=on_lines)
