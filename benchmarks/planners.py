@@ -89,7 +89,8 @@ def jerk_cost(q0, q1, limits) -> float:
     """How much longer ruckig's exact rest-to-rest optimum between q0 and q1 takes with the
     jerk bound than without it: what the jerk-blind TOPP-RA term of the bound never charges."""
     free = replace(limits, jerk=tuple(np.array(limits.jerk) * 1e4))
-    return ruckig_duration(q0, q1, limits) / ruckig_duration(q0, q1, free)
+    unlimited = ruckig_duration(q0, q1, free)
+    return ruckig_duration(q0, q1, limits) / unlimited if unlimited > 0 else float("nan")
 
 
 def ruckig_duration(q0, q1, limits) -> float:
@@ -147,7 +148,8 @@ def solver_table(arm, paths) -> None:
         print(f"{path.stem:<26}{np.median(fatrop[0]):>14.0f}{np.median(ipopt[0]):>14.0f}"
               f"{np.median(fatrop[0]) / np.median(ipopt[0]):>7.2f}{fatrop[1]:>10.2f}"
               f"{ipopt[1]:>9.2f}{fatrop[2]:>15}")
-    print("(fatrop->ipopt: motions fatrop failed and IPOPT then solved)\n")
+    print("(fatrop->ipopt: motions IPOPT solved in the fatrop run: the strokes, which go to "
+          "IPOPT, and motions fatrop failed)\n")
 
 
 def main() -> None:
@@ -204,7 +206,7 @@ def main() -> None:
         print(f"{path.stem:<26}{scaled.plan.duration:>9.2f}{optimised.plan.duration:>9.2f}"
               f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{transit:>12}"
               f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}"
-              f"{np.median(jerk_costs) if jerk_costs else np.nan:>10.3f}")
+              f"{np.nanmedian(jerk_costs) if jerk_costs else np.nan:>10.3f}")
     print("transit mm: minimum FCL clearance away from the grasp and release legs (where the "
           "5 mm margin applies), baseline-scaled / optimised;\nanywhere mm: including those "
           "legs and the stops the task fixed;\njerk cost: median over the motions of ruckig's "
@@ -213,7 +215,7 @@ def main() -> None:
         print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30), optimised / "
               f"lower bound median {np.median(all_ratios):.3f} (goal 1.05); the jerk bound "
               f"lengthens ruckig's own optimum between the same ends by a median "
-              f"{np.median(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "
+              f"{np.nanmedian(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "
               f"on the {len(exact_ratios)} of {len(all_ratios)} motions where ruckig's term "
               f"is the larger (an exact jerk-limited optimum, though of a path without the "
               f"legs) the median is {np.median(exact_ratios):.3f}\n")

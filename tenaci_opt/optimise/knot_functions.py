@@ -158,13 +158,14 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     for at in poses:
         _path(out, phase.kind, at, start, end, tolerance)
     if phase.kind in ("retreat", "approach"):
-        # never below the stop the leg leaves or reaches, at the knot nor halfway to the next:
-        # a place that dips under its own height would push the cube into what is below it
-        # (the legs' floor and box constraints are relieved for the contact at the stop)
+        # never below the stop the leg leaves or reaches, at its knots: a place that dips
+        # under its own height would push the cube into what is below it (the legs' floor
+        # and box constraints are relieved for the contact at the stop). Not halfway between
+        # them too: that made fatrop hang inside an iteration on one motion of a generated
+        # layout (seed 1, layout 37), and the knots alone hold the TCP up to a micrometre
         stop = start if phase.kind == "retreat" else end
         at_stop = phase.first if phase.kind == "retreat" else phase.last
-        heights = ([] if at_stop else [pose[2]]) + \
-            ([] if phase.last else [tcp_expr(arm, halfway)[2]])
+        heights = [] if at_stop else [pose[2]]
         for height in heights:
             out.add(height - stop[2], 0, ca.inf)
     if phase.kind == "retreat" and phase.last:  # the leg ends at its height above its stop

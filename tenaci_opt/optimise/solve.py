@@ -248,14 +248,18 @@ def _outcome(nlp, result, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> tu
         stats.get("return_status") == "Solved_To_Acceptable_Level"
     if stats.get("iter_count", 0) >= nlp.max_iterations:
         return f"{status} at the iteration limit ({nlp.max_iterations})", False
-    g = np.array(result["g"]).ravel()
-    violation = max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg,
-                                                                           initial=0.0)),
-                    float(np.max((lbx - x) / nlp.x_unit, initial=0.0)),
-                    float(np.max((x - ubx) / nlp.x_unit, initial=0.0)))
+    violation = _violation(nlp, np.array(result["g"]).ravel(), x, lbx, ubx)
     if said and violation > CONSTRAINT_VIOLATION:
         return f"{status} with a constraint off by {violation:.1e}", False
     return status, said
+
+
+def _violation(nlp, g: np.ndarray, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
+    """The largest violation of a constraint or bound at x (physical) with constraints g, in
+    the solver's units."""
+    return max(float(np.max(nlp.lbg - g, initial=0.0)), float(np.max(g - nlp.ubg, initial=0.0)),
+               float(np.max((lbx - x) / nlp.x_unit, initial=0.0)),
+               float(np.max((x - ubx) / nlp.x_unit, initial=0.0)))
 
 
 def solve_unobstructed(arm: Arm, q_start: np.ndarray, q_end: np.ndarray, intervals: int,
