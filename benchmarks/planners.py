@@ -85,12 +85,13 @@ def toppra_duration(q: np.ndarray, limits) -> float:
     return float(trajectory.duration) if trajectory is not None else float("nan")
 
 
-def jerk_cost(q0, q1, limits) -> float:
+def jerk_cost(q0, q1, limits, with_jerk: float) -> float:
     """How much longer ruckig's exact rest-to-rest optimum between q0 and q1 takes with the
-    jerk bound than without it: what the jerk-blind TOPP-RA term of the bound never charges."""
+    jerk bound (`with_jerk`, s) than without it: what the jerk-blind TOPP-RA term of the
+    bound never charges."""
     free = replace(limits, jerk=tuple(np.array(limits.jerk) * 1e4))
     unlimited = ruckig_duration(q0, q1, free)
-    return ruckig_duration(q0, q1, limits) / unlimited if unlimited > 0 else float("nan")
+    return with_jerk / unlimited if unlimited > 0 else float("nan")
 
 
 def ruckig_duration(q0, q1, limits) -> float:
@@ -188,7 +189,7 @@ def main() -> None:
             ratios.append(stage.duration / bound)
             if not toppra > ruckig:  # the bound is ruckig's exact jerk-limited optimum
                 exact_ratios.append(stage.duration / bound)
-            jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits))
+            jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits, ruckig))
         all_solves += solves
         all_ratios += ratios
         all_jerk_costs += jerk_costs

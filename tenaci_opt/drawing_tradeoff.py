@@ -125,8 +125,9 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
     in one plan, each pace is halved in log scale between the slowest that kept the bound on
     that stroke (its own rms and max) and the fastest that did not. Every stroke within the
     bound puts the whole drawing within it, but for the pen's landings and lifts."""
+    usual = OptimiserSettings().tolerance_xy * 1000
     corridor = bound.max_mm / 3
-    corridor = 0.5 if corridor < MIN_CORRIDOR_MM else min(corridor, 0.5)
+    corridor = usual if corridor < MIN_CORRIDOR_MM else min(corridor, usual)
     point, strokes = _optimised(task, arm, 1.0, params, None, corridor, None)
     if bound.holds(point.rms_mm, point.max_mm):
         return point
@@ -147,9 +148,11 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
         if bound.holds(point.rms_mm, point.max_mm) and point.task_time < best.task_time:
             best = point
         for name, pace in paces.items():
-            if pace < 1 and name in strokes and _within(bound, strokes[name]):
+            if pace == 1.0:
+                continue
+            if name in strokes and _within(bound, strokes[name]):
                 keeps[name] = pace
-            elif pace < 1:
+            else:
                 misses[name] = pace
     point = optimised_point(task, arm, 1.0, params, corridor_mm=corridor, stroke_paces=keeps)
     if bound.holds(point.rms_mm, point.max_mm) and point.task_time < best.task_time:

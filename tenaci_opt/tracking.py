@@ -15,6 +15,7 @@ import numpy as np
 from .arm import Arm
 from .errors import InvalidInputError
 from .plan import Plan
+from .polylines import nearest_on_segments
 from .robot_geometry import body_frames
 from .servo.model import ServoResponse
 from .waypoint import Role
@@ -59,13 +60,9 @@ def _strokes(plan: Plan) -> list[np.ndarray]:
 
 def _distance_to_polylines(points: np.ndarray, polylines: list[np.ndarray]) -> np.ndarray:
     """(n,) distance from points (n, 2) to the nearest segment of any polyline."""
-    a = np.concatenate([p[:-1] for p in polylines])
-    b = np.concatenate([p[1:] for p in polylines])
-    ab = b - a
-    length2 = np.maximum((ab**2).sum(axis=1), 1e-18)
-    s = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2, 0.0, 1.0)
-    nearest = a[None] + s[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+    starts = np.concatenate([p[:-1] for p in polylines])
+    ends = np.concatenate([p[1:] for p in polylines])
+    return np.linalg.norm(points - nearest_on_segments(starts, ends, points), axis=1)
 
 
 def _pen_tip_in_link5(arm: Arm, plan: Plan) -> np.ndarray:

@@ -164,10 +164,8 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
         # them too: that made fatrop hang inside an iteration on one motion of a generated
         # layout (seed 1, layout 37), and the knots alone hold the TCP up to a micrometre
         stop = start if phase.kind == "retreat" else end
-        at_stop = phase.first if phase.kind == "retreat" else phase.last
-        heights = [] if at_stop else [pose[2]]
-        for height in heights:
-            out.add(height - stop[2], 0, ca.inf)
+        if not (phase.first if phase.kind == "retreat" else phase.last):  # not the stop itself
+            out.add(pose[2] - stop[2], 0, ca.inf)
     if phase.kind == "retreat" and phase.last:  # the leg ends at its height above its stop
         out.add(pose[2] - end[2], 0, ca.inf)
     elif phase.kind == "approach" and phase.first:  # the approach starts at its height

@@ -8,8 +8,8 @@ solved back to joints on its branch. The move is at most the corridor (0.5 mm by
 few mrad) and smooth along the line, and both ends stay put. The chords of a curve, passed
 through without stopping, cannot go onto the chords themselves (they would bend within one
 set-point, which breaks the jerk bound), but onto the chords with each joint rounded by an
-arc that strays at most a `fillet` from them: smooth enough for a slow drawing (the planner
-tries the `FILLETS` in turn). A stage whose moved set-points would break a limit (with the
+arc that strays at most a fillet from them: smooth enough for a slow drawing (`stroke_paths`
+offers the `FILLETS` in turn). A stage whose moved set-points would break a limit (with the
 NLP's own headroom) keeps the NLP's.
 """
 
@@ -21,6 +21,7 @@ from ..arm import Arm
 from ..derivatives import stage_derivatives
 from ..limits import JointLimits
 from ..plan import Stage
+from ..polylines import nearest_on_segments
 from .motions import Motion
 
 # m a rounded joint of two chords may stray from them: the closest first; the jerk of the
@@ -29,31 +30,27 @@ FILLETS = (0.000005, 0.00001, 0.00002)
 FILLET_POINTS = 17  # points along each fillet (odd: its middle, the farthest from the chords)
 
 
-def onto_strokes(arm: Arm, motion: Motion, q: np.ndarray,
-                 fillet: float | None = None) -> np.ndarray:
-    """The set-points q (n, 4) of a drawing motion on its line, or given a `fillet` (m) on
-    its chords rounded by it; unchanged for other motions, and where a moved pose has no
-    valid branch."""
-    path = _path(motion, fillet)
-    if path is None:
-        return q
+def stroke_paths(motion: Motion) -> list[np.ndarray]:
+    """The polylines (k, 3) a drawing motion's set-points may go onto, the closest to its
+    strokes first: a single segment's line (corner to corner), or several segments' chords
+    rounded by each of the `FILLETS`; none for other motions."""
+    phases = motion.phases
+    if not all(p.kind == "segment" for p in phases):
+        return []
+    points = np.stack([p.start_pose[:3] for p in phases] + [phases[-1].end_pose[:3]])
+    if len(phases) == 1:
+        return [points]
+    return [filleted(points, deviation) for deviation in FILLETS]
+
+
+def onto_path(arm: Arm, motion: Motion, q: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """The set-points q (n, 4) of a drawing motion moved onto `path` (k, 3), at the strokes'
+    pitch; unchanged (q itself) where a moved pose has no valid branch."""
     pose = arm.pose(q)
-    target = np.column_stack([_nearest_on(path, pose[:, :3]),
+    target = np.column_stack([nearest_on_segments(path[:-1], path[1:], pose[:, :3]),
                               np.full(len(q), motion.phases[0].start_pose[3])])
     choice = arm.ik_nearest(target, q)
     return choice.q if np.all(choice.valid) else q
-
-
-def _path(motion: Motion, fillet: float | None) -> np.ndarray | None:
-    """The polyline (k, 3) a drawing motion's set-points go onto: the line of a single
-    segment (corner to corner), the chords of several rounded by `fillet` (none without)."""
-    phases = motion.phases
-    if not all(p.kind == "segment" for p in phases):
-        return None
-    points = np.stack([p.start_pose[:3] for p in phases] + [phases[-1].end_pose[:3]])
-    if len(phases) == 1:
-        return points
-    return None if fillet is None else filleted(points, fillet)
 
 
 def filleted(points: np.ndarray, deviation: float) -> np.ndarray:
@@ -81,16 +78,6 @@ def filleted(points: np.ndarray, deviation: float) -> np.ndarray:
         out.extend(centre + radius * (-normal * np.cos(angles) + u_in * np.sin(angles)))
     out.append(points[-1])
     return np.array(out)
-
-
-def _nearest_on(polyline: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(n, 3) the nearest point of the polyline (k, 3) to each of points (n, 3)."""
-    a, ab = polyline[:-1], np.diff(polyline, axis=0)
-    length2 = np.maximum((ab**2).sum(axis=1), 1e-18)
-    s = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2, 0.0, 1.0)
-    nearest = a[None] + s[..., None] * ab[None]
-    k = np.argmin(((points[:, None, :] - nearest) ** 2).sum(axis=2), axis=1)
-    return nearest[np.arange(len(points)), k]
 
 
 def keeps_limits(stage: Stage, limits: JointLimits, acceleration_share: float = 1.0,

@@ -106,7 +106,6 @@ class KnotRole:
 class MotionNLP:
     structure: Structure
     solver: ca.Function
-    constraints: ca.Function  # (solver x, p) -> g
     layout: Layout
     x_unit: np.ndarray  # physical x = x_unit * solver x
     lbg: np.ndarray
@@ -202,9 +201,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
         options |= {"structure_detection": "auto", "equality": [bool(e) for e in lbg == ubg]}
     with compiled.compiling():  # the solver compiles the knot functions' derivatives it needs
         built = ca.nlpsol("motion", solver, nlp, options)
-        constraints = ca.Function("constraints", [x, p], [nlp["g"]])
-    return MotionNLP(structure, built, constraints, layout, _units(layout), lbg, ubg,
-                     int(own["max_iter"]))
+    return MotionNLP(structure, built, layout, _units(layout), lbg, ubg, int(own["max_iter"]))
 
 
 def _blocks(count: int) -> list[slice]:

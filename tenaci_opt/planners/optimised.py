@@ -15,7 +15,7 @@ from ..interpolation import sample_times
 from ..optimise.arm_floor import SMOOTHING_ERROR, link_floor_heights
 from ..optimise.legs import leg_height
 from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
-from ..optimise.on_strokes import FILLETS, keeps_limits, onto_strokes
+from ..optimise.on_strokes import keeps_limits, onto_path, stroke_paths
 from ..optimise.proxies import (
     PEN_TIP_RADIUS,
     Boxes,
@@ -113,11 +113,11 @@ class OptimisedPlanner:
         stage = Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
                       interpolation="optimised", name=waypoints[motion.end].name,
                       waypoint=motion.end)
-        for fillet in (*FILLETS, None):  # the chords too, where that keeps the limits
-            on_lines = onto_strokes(arm, motion, stage.q, fillet)
-            if on_lines is stage.q:
+        for path in stroke_paths(motion):  # the closest to the strokes that keeps the limits
+            on_path = onto_path(arm, motion, stage.q, path)
+            if on_path is stage.q:
                 continue
-            exact = replace(stage, q=on_lines)
+            exact = replace(stage, q=on_path)
             if keeps_limits(exact, arm.limits, s.acceleration_headroom, s.jerk_headroom):
                 return exact
         return stage
