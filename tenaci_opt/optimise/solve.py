@@ -173,8 +173,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     lbx = layout.pack(q_lo, v_lo, a_lo, j_lo, np.full(n_int, H_MIN), s_lo)
     ubx = layout.pack(q_hi, v_hi, a_hi, j_hi, h_hi, s_hi)
     if warm is None:
-        x0 = layout.pack(seed_q.T, seed_v.T, seed_a.T, seed_j.T, seed_h,
-                         np.concatenate([[H_MIN], seed_h]))
+        # s is the interval before's duration as the solver will see it: within its bounds
+        h0 = np.clip(seed_h, H_MIN, h_hi)
+        x0 = layout.pack(seed_q.T, seed_v.T, seed_a.T, seed_j.T, h0,
+                         np.concatenate([[H_MIN], h0]))
     else:
         x0 = warm
     x0 = np.clip(x0, lbx, ubx)
