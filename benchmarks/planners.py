@@ -47,22 +47,24 @@ print(first, time.perf_counter() - started)
 """
 
 
-def stack_timings(stack: Path) -> None:
+def stack_timings(stack: Path, cached_runs: int = 3) -> None:
     """The stack task planned and verified in new processes: the first with an empty compiler
-    cache (a machine's first plan: every knot function compiled), the second with it filled
-    (any later process), each then planned again in the same process (its NLPs built)."""
+    cache (a machine's first plan: every knot function compiled), then `cached_runs` with it
+    filled (any later process; the median and range, this machine being noisy), each then
+    planned again in the same process (its NLPs built)."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TENACI_OPT_CACHE": cache}
         runs = []
-        for _ in range(2):
+        for _ in range(1 + cached_runs):
             out = subprocess.run([sys.executable, "-c", STACK_TIMING, str(stack)], env=env,
                                  capture_output=True, text=True, check=True).stdout
             runs.append([float(v) for v in out.split()])
-    (empty, again_empty), (cached, again_cached) = runs
+    (empty, again_empty), cached = runs[0], np.array(runs[1:])
     print(f"stack task (2c-demo-day), plan + verify in a new process: {empty:.2f} s with "
-          f"nothing compiled yet (a machine's first plan), {cached:.2f} s with the compiled "
-          f"functions cached (goal < 3 s); planned again in the same process: "
-          f"{again_cached:.2f} s (and {again_empty:.2f})\n")
+          f"nothing compiled yet (a machine's first plan), {np.median(cached[:, 0]):.2f} s "
+          f"(median of {cached_runs}, {cached[:, 0].min():.2f}-{cached[:, 0].max():.2f}) with "
+          f"the compiled functions cached (goal < 3 s); planned again in the same process: "
+          f"{np.median(cached[:, 1]):.2f} s (and {again_empty:.2f})\n")
 
 
 def toppra_duration(q: np.ndarray, limits) -> float:

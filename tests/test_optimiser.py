@@ -272,6 +272,50 @@ def test_a_motion_fatrop_fails_is_solved_by_ipopt(tmp_path, arm, monkeypatch):
     assert {m["solver"] for m in report["motions"] if m["status"] == "optimised"} == {"ipopt"}
 
 
+class _Recorded:
+    """A solver that keeps what it was given and what it returned."""
+
+    def __init__(self, solver, calls):
+        self.solver, self.calls = solver, calls
+
+    def __call__(self, **arguments):
+        result = self.solver(**arguments)
+        self.calls.append((arguments, result))
+        return result
+
+    def stats(self):
+        return self.solver.stats()
+
+
+def test_ipopt_goes_on_from_where_fatrop_stopped(arm, monkeypatch):
+    """Far from its start fatrop can stall at its iteration limit; IPOPT then starts from
+    fatrop's last point, not the seed (on 50 generated layouts: 35 iterations instead of
+    214, to the same durations)."""
+    from tenaci_opt.optimise import solve, transcription
+
+    calls = []
+
+    def recording(arm_, structure, name="fatrop"):
+        nlp = transcription.build_nlp(arm_, structure, name)
+        return replace(nlp, solver=_Recorded(nlp.solver, calls))
+
+    transcription.build_nlp.cache_clear()  # solvers built with the crippled options only here
+    monkeypatch.setitem(transcription.FATROP_OPTIONS, "max_iter", 5)
+    monkeypatch.setattr(solve, "build_nlp", recording)
+    try:
+        solution = solve.solve_unobstructed(arm, np.array([0.3, -0.5, 0.4, 0.9]),
+                                            np.array([-1.2, 0.3, -0.2, 0.4]), 16)
+    finally:
+        transcription.build_nlp.cache_clear()
+    assert solution.success and [name for name, _ in solution.iterations] == ["fatrop", "ipopt"]
+    assert solution.iterations[0][1] >= 5
+    (fatrop_in, fatrop_out), (ipopt_in, _) = calls
+    stopped = np.clip(np.array(fatrop_out["x"]).ravel(), np.array(ipopt_in["lbx"]).ravel(),
+                      np.array(ipopt_in["ubx"]).ravel())
+    np.testing.assert_allclose(np.array(ipopt_in["x0"]).ravel(), stopped, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(np.array(ipopt_in["x0"]), np.array(fatrop_in["x0"]))
+
+
 def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
     """move-with-goal-faces rotates both cubes in place 0.11 m from joint 1: placed straight,
     the task's pose puts link3's servo block 6 mm into the board. The optimiser turns those
@@ -338,6 +382,24 @@ def below_stops(plan, arm) -> float:
             above = np.linalg.norm(tcp[:, :2] - stop.pose[:2], axis=1) < 0.001
             deepest = max(deepest, float(np.max(stop.z - tcp[above, 2], initial=0.0)))
     return deepest
+
+
+def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path):
+    """Cube 1's level place beside its holder (generated layout 6 of seed 1): the leg's top,
+    high enough for the spheres, left the real finger 4 mm from the holder, and the free
+    phase began there; the spheres grew for three rounds around a place that is relieved
+    like the leg, and the motion fell back at 4.9 mm."""
+    path = tmp_path / "stack.toml"
+    path.write_text(layout_text("stack", [(0.05, 0.225), (0.125, 0.125), (-0.125, 0.075)],
+                                ["back", "back", "down"], [(-0.025, 0.225)], "low leg", SCENE))
+    planned = plan_task(path, "optimised", arm)
+    motions = planned.plan.settings["optimiser"]["motions"]
+    leaving = next(m for m in motions if m["from"] == "cube 1 rotate place"
+                   and m["to"] == "cube 2 rotate grip")
+    assert leaving["status"] == "optimised" and leaving["rounds"] > 1
+    assert leaving["min_clearance_m"] >= 0.005 - 1e-6
+    assert planned.plan.settings["optimiser"]["fallbacks"] == 0
+    assert planned.plan.verification.passed, planned.plan.verification.summary
 
 
 def test_legs_never_dip_below_their_stop(arm, tmp_path):

@@ -273,6 +273,10 @@ class OptimisedPlanner:
                     rounds=round_index + 1, min_clearance_m=round(clearance, 5),
                     sphere_growth_m=round(grown, 4), solver=solution.solver)
             grown += s.margin - clearance + 0.001
+            # the legs' tops are relieved like the legs (the stop's clearance caps them), so a
+            # leg too low for the real fingers leaves the free phase starting short of the
+            # margin, whatever the spheres there: the legs rise with the spheres
+            motion = self._fit_legs(arm, motion, q_seed, ctx, grown)
             warm, path = solution.x, solution.knots_q
         return None, self._entry(waypoints, motion, "fallback",
                                  reason=f"clearance {clearance * 1000:.1f} mm ({closest}) after "
@@ -280,8 +284,10 @@ class OptimisedPlanner:
                                  solve_s=round(solve_seconds, 4),
                                  duration=round(last.duration, 4) if last else None)
 
-    def _fit_legs(self, arm, motion: Motion, q_seed: np.ndarray, ctx) -> Motion:
-        """The motion with each vertical leg as high as its site needs (see `legs`)."""
+    def _fit_legs(self, arm, motion: Motion, q_seed: np.ndarray, ctx,
+                  grown: float = 0.0) -> Motion:
+        """The motion with each vertical leg as high as its site needs (see `legs`) for the
+        spheres grown by `grown`, as the FCL rounds grow them."""
         kinds = {p.kind for p in motion.phases}
         if not kinds & {"retreat", "approach"}:
             return motion
@@ -293,7 +299,7 @@ class OptimisedPlanner:
         on_paper = (ends[:, spheres.pen_tip, 2] - spheres.radii[spheres.pen_tip]).min(
             axis=1, initial=np.inf) < PEN_TIP_RADIUS
         retreat, approach = (s.pen_leg if on_paper[i] else
-                             leg_height(ends[i], spheres.radii, ctx.objects,
+                             leg_height(ends[i], spheres.radii + grown, ctx.objects,
                                         s.margin + s.cushion, s.min_rise, s.rise)
                              for i in (0, 1))
         return with_rises(motion, retreat, approach)
