@@ -151,8 +151,8 @@ def solver_table(arm, paths) -> None:
         print(f"{path.stem:<26}{np.median(fatrop[0]):>14.0f}{np.median(ipopt[0]):>14.0f}"
               f"{np.median(fatrop[0]) / np.median(ipopt[0]):>7.2f}{fatrop[1]:>10.2f}"
               f"{ipopt[1]:>9.2f}{fatrop[2]:>15}")
-    print("(fatrop->ipopt: motions IPOPT solved in the fatrop run: the strokes, which go to "
-          "IPOPT, and motions fatrop failed)\n")
+    print("(fatrop->ipopt: motions IPOPT solved in the fatrop run, going on from where fatrop "
+          "stopped: those fatrop failed)\n")
 
 
 def main() -> None:

@@ -355,14 +355,17 @@ def test_an_answer_is_not_taken_on_the_solver_s_word_alone():
     assert not ok and "off by 1.0e-02" in status
 
 
-def test_strokes_and_a_casadi_without_fatrop_go_to_ipopt(monkeypatch, planned):
+def test_narrow_strokes_and_a_casadi_without_fatrop_go_to_ipopt(monkeypatch, planned):
     from tenaci_opt.optimise import solve
 
     motions = split_motions(list(planned(REPO / "tasks" / "3-demo-day.toml").program.waypoints))
     stroke = next(m for m in motions if all(p.kind == "segment" for p in m.phases))
     transfer = next(m for m in motions if any(p.kind == "free" for p in m.phases))
     settings = OptimiserSettings()
-    assert solve._solvers(stroke, settings) == ("ipopt",)
+    assert solve._solvers(stroke, settings) == ("fatrop", "ipopt")
+    narrow = replace(settings, tolerance_xy=0.0001)
+    assert solve._solvers(stroke, narrow) == ("ipopt",)
+    assert solve._solvers(transfer, narrow) == ("fatrop", "ipopt")
     assert solve._solvers(transfer, settings) == ("fatrop", "ipopt")
     assert solve._solvers(transfer, replace(settings, solver="ipopt")) == ("ipopt",)
     monkeypatch.setattr(solve, "has_fatrop", lambda: False)

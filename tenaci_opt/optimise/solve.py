@@ -30,13 +30,14 @@ from .transcription import (
 # Largest violation of a constraint (in the solver's units: m, rad, tolerances) a solution
 # may keep: IPOPT's own default acceptance is 1e-4.
 CONSTRAINT_VIOLATION = 1e-5
+USUAL_TOLERANCE_XY = 0.0005  # m a vertical leg or a stroke may stray, unless asked otherwise
 
 
 @dataclass(frozen=True)
 class OptimiserSettings:
     margin: float = 0.005  # clearance FCL must find, m
     cushion: float = 0.0005  # the spheres keep margin + cushion, so rounding cannot fail it
-    tolerance_xy: float = 0.0005  # vertical legs and strokes, m
+    tolerance_xy: float = USUAL_TOLERANCE_XY  # vertical legs and strokes, m
     # m off the vertical a pen's legs may stray: the pen inks its last half millimetre down
     # and its first up, so on the stroke only if straight above its stop (the drawing
     # trade-off asks for 10 um; 3-enjoy then takes 7.07 s instead of 6.82)
@@ -233,11 +234,14 @@ def _vertical_pitch(spheres: Spheres, settings: OptimiserSettings) -> float:
 
 def _solvers(motion: Motion, settings: OptimiserSettings) -> tuple[Solver, ...]:
     """The solvers to try on a motion, in turn: fatrop, then IPOPT where it fails (slower,
-    and sometimes surer); IPOPT alone when asked, without the fatrop plugin, or for strokes:
-    held in a narrow corridor (its squared distance over the tolerance squared, 1e8 at
-    0.1 mm) they stalled fatrop inside one solve for minutes."""
-    strokes = any(phase.kind == "segment" for phase in motion.phases)
-    if settings.solver == "ipopt" or strokes or not has_fatrop():
+    and sometimes surer); IPOPT alone when asked, without the fatrop plugin, or for strokes
+    in a corridor narrower than the usual: held within 0.1 mm (the drawing trade-off's
+    tightest; its squared distance over the tolerance squared is 1e8) they stalled fatrop
+    inside one solve for minutes. In the usual corridor fatrop drew the drawing tasks' strokes
+    in 6.4 s of solving where IPOPT took 16.8, to the same durations (measured)."""
+    narrow = settings.tolerance_xy < USUAL_TOLERANCE_XY and \
+        any(phase.kind == "segment" for phase in motion.phases)
+    if settings.solver == "ipopt" or narrow or not has_fatrop():
         return ("ipopt",)
     return ("fatrop", "ipopt")
 

@@ -58,9 +58,9 @@ POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between
 MIDPOINT_INSET = 0.001  # rad, the same halfway between knots (the cubic peaks off halfway)
 IPOPT_PRINT_LEVEL = 0  # 5 to watch the iterations
 MAX_ITERATIONS = 300  # a motion that needs more falls back (measured: most need < 150)
-# strokes in a narrow corridor (0.1 mm, the drawing trade-off's tightest) take IPOPT up to a
-# few hundred iterations from the seed, then again from the free solve's point (measured: 700,
-# 700 and 210 on the demo-day pattern at pace 0.3)
+# strokes in a narrow corridor (0.1 mm, the drawing trade-off's tightest; IPOPT's alone) take
+# IPOPT up to a few hundred iterations from the seed, then again from the free solve's point
+# (measured: 700, 700 and 210 on the demo-day pattern at pace 0.3)
 STROKE_MAX_ITERATIONS = 700
 SOLVER_OPTIONS = {"print_time": False}
 IPOPT_OPTIONS = {"print_level": IPOPT_PRINT_LEVEL, "max_iter": MAX_ITERATIONS, "tol": 1e-6,
@@ -192,7 +192,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
     nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
     lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
     own = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
-    if any(kind == "segment" for kind, _ in structure.phases):
+    if solver == "ipopt" and any(kind == "segment" for kind, _ in structure.phases):
         own["max_iter"] = STROKE_MAX_ITERATIONS
     # without compiled functions, one expanded graph evaluates 2.5x as fast as the calls to
     # interpreted ones (and builds 10x as slowly)

@@ -218,7 +218,7 @@ class OptimisedPlanner:
         h = np.concatenate([np.full(p.intervals, v) for p, v in
                             zip(motion.phases, seed_durations(motion, q_seed, total),
                                 strict=True)])
-        if not drawing:  # strokes (IPOPT) measured faster from the reference's timing
+        if not drawing:  # strokes measured faster from the reference's timing (with IPOPT)
             h = within_limits(q_seed, h, *kept_bounds(limits, s))
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
@@ -263,7 +263,7 @@ class OptimisedPlanner:
                 after = (f" in round {round_index + 1}, after FCL found {closest} at "
                          f"{clearance * 1000:.1f} mm" if round_index else "")
                 return None, self._entry(waypoints, motion, "fallback",
-                                         reason=f"IPOPT: {solution.status}{after}",
+                                         reason=f"{solution.solver}: {solution.status}{after}",
                                          solve_s=round(solve_seconds, 4))
             clearance, closest = self._fcl_clearance(world, solution, ctx, motion, s.margin)
             if clearance >= s.margin - 1e-6:  # rounding: a cube in its holder is 5.0 mm up
