@@ -31,6 +31,18 @@ def bus():
         port.closePort()
 
 
+def read(packets, port, servo: int, address: int, size: int = 4) -> int:
+    """A register's value, asked again should the reply time out (a busy machine can keep the
+    emulator's thread past the SDK's packet timeout, ~34 ms); any other failure fails."""
+    reader = packets.read1ByteTxRx if size == 1 else packets.read4ByteTxRx
+    for _ in range(3):
+        value, result, error = reader(port, servo, address)
+        if result != COMM_RX_TIMEOUT:
+            break
+    assert (result, error) == (COMM_SUCCESS, 0)
+    return value
+
+
 def test_one_sync_write_is_the_e_manual_packet_byte_for_byte(bus):
     emulator, port, _ = bus
     # e-Manual, Protocol 2.0, Sync Write example: Goal Position (116) 150 to id 1, 170 to id 2
@@ -105,8 +117,8 @@ def test_a_new_operating_mode_resets_the_profile_registers(bus):
     packets.write4ByteTxRx(port, 1, 112, 300)
     packets.write4ByteTxRx(port, 1, 108, 100)
     packets.write1ByteTxRx(port, 1, 11, 5)
-    assert packets.read4ByteTxRx(port, 1, 112)[0] == 0
-    assert packets.read4ByteTxRx(port, 1, 108)[0] == 0
+    assert read(packets, port, 1, 112) == 0
+    assert read(packets, port, 1, 108) == 0
 
 
 def test_a_time_based_profile_moves_the_servo_in_its_span(bus):
@@ -117,14 +129,14 @@ def test_a_time_based_profile_moves_the_servo_in_its_span(bus):
     start = time.monotonic()
     packets.write4ByteTxRx(port, 1, 116, 2048 + 400)
     time.sleep(0.1)
-    mid, _, _ = packets.read4ByteTxRx(port, 1, 132)
-    assert packets.read1ByteTxRx(port, 1, 122)[0] == 1  # Moving during the profile
+    mid = read(packets, port, 1, 132)
+    assert read(packets, port, 1, 122, size=1) == 1  # Moving during the profile
     assert 2048 < mid < 2448
     while time.monotonic() - start < 0.6:
         time.sleep(0.02)
-    position, _, _ = packets.read4ByteTxRx(port, 1, 132)
+    position = read(packets, port, 1, 132)
     assert abs(position - 2448) <= 8
-    assert packets.read1ByteTxRx(port, 1, 122)[0] == 0
+    assert read(packets, port, 1, 122, size=1) == 0
 
 
 def test_sync_read_bulk_read_and_bulk_write(bus):
@@ -207,10 +219,10 @@ def test_a_velocity_based_profile_runs_at_its_profile_velocity(bus):
         assert writer(port, 1, address, value) == (COMM_SUCCESS, 0)
     packets.write4ByteTxRx(port, 1, 116, 2048 + 400)  # 0.614 rad: 0.256 s at 2.40 rad/s
     time.sleep(0.12)
-    velocity = packets.read4ByteTxRx(port, 1, 128)[0] * 0.229 * 2 * 3.14159 / 60
+    velocity = read(packets, port, 1, 128) * 0.229 * 2 * 3.14159 / 60
     assert velocity == pytest.approx(2.40, rel=0.1)
     time.sleep(0.5)
-    assert abs(packets.read4ByteTxRx(port, 1, 132)[0] - 2448) <= 8
+    assert abs(read(packets, port, 1, 132) - 2448) <= 8
 
 
 class _FlakyPackets:
