@@ -218,7 +218,7 @@ class OptimisedPlanner:
         h = np.concatenate([np.full(p.intervals, v) for p, v in
                             zip(motion.phases, seed_durations(motion, q_seed, total),
                                 strict=True)])
-        if not drawing:  # strokes measured faster from the reference's timing (with IPOPT)
+        if not drawing:  # strokes: from the reference's timing IPOPT was faster, fatrop the same
             h = within_limits(q_seed, h, *kept_bounds(limits, s))
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
