@@ -171,7 +171,7 @@ def main() -> None:
     print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'transit mm':>12}"
           f"{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}{'fallbk':>7}"
           f"{'vs bound med/max':>18}{'jerk cost':>10}")
-    all_solves, all_ratios, all_jerk_costs, exact_ratios = [], [], [], []
+    all_solves, all_ratios, all_jerk_costs, exact_ratios, all_iterations = [], [], [], [], []
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
@@ -179,6 +179,7 @@ def main() -> None:
         task_seconds = time.perf_counter() - started
         report = optimised.plan.settings["optimiser"]["motions"]
         solves = [m["solve_s"] * 1000 for m in report if "solve_s" in m]
+        all_iterations += [sum(m["iterations"].values()) for m in report if "iterations" in m]
         ratios, jerk_costs = [], []
         for stage in optimised.plan.stages:
             if stage.interpolation != "optimised" or stage.duration < 1e-6 or \
@@ -215,7 +216,8 @@ def main() -> None:
           "legs and the stops the task fixed;\njerk cost: median over the motions of ruckig's "
           "rest-to-rest optimum between the motion's ends with the jerk bound / without it")
     if all_solves:
-        print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30), optimised / "
+        print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30; a median "
+              f"{np.median(all_iterations):.0f} iterations), optimised / "
               f"lower bound median {np.median(all_ratios):.3f} (goal 1.05); the jerk bound "
               f"lengthens ruckig's own optimum between the same ends by a median "
               f"{np.nanmedian(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "

@@ -269,7 +269,11 @@ def test_a_motion_fatrop_fails_is_solved_by_ipopt(tmp_path, arm, monkeypatch):
         transcription.build_nlp.cache_clear()
     report = plan.settings["optimiser"]
     assert report["fallbacks"] == 0 and verification.passed, verification.summary
-    assert {m["solver"] for m in report["motions"] if m["status"] == "optimised"} == {"ipopt"}
+    optimised = [m for m in report["motions"] if m["status"] == "optimised"]
+    assert {m["solver"] for m in optimised} == {"ipopt"}
+    # the report counts both solvers' iterations
+    assert all(m["iterations"]["fatrop"] >= 3 and m["iterations"]["ipopt"] > 0
+               for m in optimised)
 
 
 class _Recorded:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cache
 
 import numpy as np
@@ -131,6 +131,21 @@ class MotionSolution:
         # gripper touching the board there can read as deep in it to FCL at 1e-8 off
         q[times >= self.duration] = self.knots_q[-1]
         return q
+
+
+@dataclass
+class SolveEffort:
+    """What one motion's solves cost, over every round and retry: seconds, and iterations by
+    solver."""
+
+    seconds: float = 0.0
+    iterations: dict[str, int] = field(default_factory=dict)
+
+    def add(self, solution: MotionSolution) -> MotionSolution:
+        self.seconds += solution.solve_seconds
+        for name, count in solution.iterations:
+            self.iterations[name] = self.iterations.get(name, 0) + count
+        return solution
 
 
 def _longest_interval(kind: str, settings: OptimiserSettings) -> float:

@@ -31,6 +31,7 @@ from ..optimise.seed import seed_derivatives, seed_durations, seed_path, within_
 from ..optimise.solve import (
     MotionSolution,
     OptimiserSettings,
+    SolveEffort,
     for_stroke,
     kept_bounds,
     paced,
@@ -231,7 +232,9 @@ class OptimisedPlanner:
                     reason=f"the stop {waypoints[stop].name!r} itself is in contact "
                            f"({ends.body[i]} with {ends.obj[i]}, {ends.distance[i] * 1000:.1f} mm)")
         warm, grown = None, 0.0
-        solve_seconds, last, clearance, closest = 0.0, None, 0.0, ""
+        last, clearance, closest = None, 0.0, ""
+        effort = SolveEffort()
+
         def solve(sphere_set, box_mask, floor, start, path):
             # constraints only for the sphere-box pairs that come near along the path
             points = sphere_points(path)
@@ -240,21 +243,20 @@ class OptimisedPlanner:
             relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor)
             links = stop_relief(link_floor_heights(arm, path) - SMOOTHING_ERROR,
                                 s.margin + s.cushion, anchor)
-            return solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed, h, v,
-                                a, j, sphere_set, boxes, pairs, relief, links, s, start)
+            return effort.add(solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed,
+                                           h, v, a, j, sphere_set, boxes, pairs, relief, links,
+                                           s, start))
 
         path = q_seed
         for round_index in range(s.rounds):
             try:
                 solution = solve(spheres.grown(grown), mask, floor_mask, warm, path)
-                solve_seconds += solution.solve_seconds
                 if not solution.success and warm is None:
                     # From the seed IPOPT can get lost between the clearance constraints;
                     # the same motion without them is easy, and a good start for them.
                     free = solve(spheres, mask * 0, floor_mask * 0, None, path)
                     solution = solve(spheres.grown(grown), mask, floor_mask, free.x,
                                      free.knots_q)
-                    solve_seconds += free.solve_seconds + solution.solve_seconds
             except (RuntimeError, UnreachableError) as exc:
                 return None, self._entry(waypoints, motion, "fallback",
                                          reason=f"solver error: {exc}")
@@ -264,12 +266,14 @@ class OptimisedPlanner:
                          f"{clearance * 1000:.1f} mm" if round_index else "")
                 return None, self._entry(waypoints, motion, "fallback",
                                          reason=f"{solution.solver}: {solution.status}{after}",
-                                         solve_s=round(solve_seconds, 4))
+                                         solve_s=round(effort.seconds, 4),
+                                         iterations=effort.iterations)
             clearance, closest = self._fcl_clearance(world, solution, ctx, motion, s.margin)
             if clearance >= s.margin - 1e-6:  # rounding: a cube in its holder is 5.0 mm up
                 return solution, self._entry(
                     waypoints, motion, "optimised", duration=round(solution.duration, 4),
-                    seed_duration=round(total, 4), solve_s=round(solve_seconds, 4),
+                    seed_duration=round(total, 4), solve_s=round(effort.seconds, 4),
+                    iterations=effort.iterations,
                     rounds=round_index + 1, min_clearance_m=round(clearance, 5),
                     sphere_growth_m=round(grown, 4), solver=solution.solver)
             grown += s.margin - clearance + 0.001
@@ -281,7 +285,7 @@ class OptimisedPlanner:
         return None, self._entry(waypoints, motion, "fallback",
                                  reason=f"clearance {clearance * 1000:.1f} mm ({closest}) after "
                                         f"{s.rounds} rounds (margin {s.margin * 1000:.0f} mm)",
-                                 solve_s=round(solve_seconds, 4),
+                                 solve_s=round(effort.seconds, 4), iterations=effort.iterations,
                                  duration=round(last.duration, 4) if last else None)
 
     def _fit_legs(self, arm, motion: Motion, q_seed: np.ndarray, ctx,
