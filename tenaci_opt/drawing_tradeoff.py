@@ -17,7 +17,7 @@ import numpy as np
 
 from .arm import Arm
 from .errors import InvalidInputError
-from .optimise.solve import OptimiserSettings
+from .optimise.solve import USUAL_TOLERANCE_XY, OptimiserSettings
 from .pipeline import plan_task
 from .planners.optimised import OptimisedPlanner
 from .program.params import BaselineParams
@@ -125,7 +125,7 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
     in one plan, each pace is halved in log scale between the slowest that kept the bound on
     that stroke (its own rms and max) and the fastest that did not. Every stroke within the
     bound puts the whole drawing within it, but for the pen's landings and lifts."""
-    usual = OptimiserSettings().tolerance_xy * 1000
+    usual = USUAL_TOLERANCE_XY * 1000
     corridor = bound.max_mm / 3
     corridor = usual if corridor < MIN_CORRIDOR_MM else min(corridor, usual)
     point, strokes = _optimised(task, arm, 1.0, params, None, corridor, None)

@@ -41,7 +41,7 @@ class OptimiserSettings:
     # m off the vertical a pen's legs may stray: the pen inks its last half millimetre down
     # and its first up, so on the stroke only if straight above its stop (the drawing
     # trade-off asks for 10 um; 3-enjoy then takes 7.07 s instead of 6.82)
-    pen_leg_tolerance: float = 0.0005
+    pen_leg_tolerance: float = USUAL_TOLERANCE_XY
     tolerance_pitch: float = 0.002  # rad, on strokes (the pen tip moves 78 mm x the error)
     vertical_pitch: float = 0.3  # rad the pitch may change along a vertical leg
     # m of straight vertical retreat and approach at a grasp or release: as much as the site
