@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from tenaci_opt.batch.layouts import SCENE, layout_text
-from tenaci_opt.optimise.knot_functions import box_distance_expr, link5_expr, tcp_expr
+from tenaci_opt.optimise.knot_functions import (
+    box_distance_expr,
+    held_expr,
+    link5_expr,
+    tcp_expr,
+)
+from tenaci_opt.optimise.leg_point import leg_point
 from tenaci_opt.optimise.motions import split_motions
 from tenaci_opt.optimise.solve import OptimiserSettings
 from tenaci_opt.pipeline import plan_task
@@ -67,6 +73,7 @@ def test_constraint_gradients_match_finite_differences(arm):
     for _ in range(5):
         q = rng.uniform(np.array(arm.limits.lower) * 0.7, np.array(arm.limits.upper) * 0.7)
         jacobian_check(lambda v: tcp_expr(arm, v), q)
+        jacobian_check(lambda v: held_expr(arm, v, ca.DM([0.15, 0.0, -0.07])), q)
         sphere = np.array([0.14, 0.02, 0.0])
 
         def clearance(v, sphere=sphere):
@@ -170,6 +177,22 @@ def test_near_a_stop_a_pair_needs_no_more_clearance_than_the_stop_has():
                        anchor=np.array([0, 0, -1, -1, 4]))
     np.testing.assert_allclose(pairs.relief[:, 0], [0.0035, 0.0035, 0.0, RELIEVED, 0.0])
     assert (pairs.relief[:, 1:] == RELIEVED).all()  # padding slots
+
+
+def test_a_gripper_leg_holds_the_tcp_and_a_pen_leg_the_tip(arm):
+    from tenaci_opt.optimise.proxies import gripper_spheres
+
+    gripper = gripper_spheres(0.01, None)
+    q = np.array([0.4, -0.3, 0.5, 0.9])
+    at = np.array(held_expr(arm, ca.DM(q), ca.DM(leg_point(arm, gripper)))).ravel()
+    np.testing.assert_allclose(at, arm.pose(q), atol=1e-12)
+    tip = np.array([0.12, 0.0, -0.08])  # a sphere marked as a pen's tip
+    pen = replace(gripper, centres=np.vstack([gripper.centres, tip]),
+                  radii=np.append(gripper.radii, 0.002),
+                  fingers=np.append(gripper.fingers, False),
+                  carried=np.append(gripper.carried, True),
+                  pen_tip=np.append(np.zeros(len(gripper.radii), bool), True))
+    np.testing.assert_array_equal(leg_point(arm, pen), tip)
 
 
 def test_legs_rise_until_the_gripper_clears_what_is_under_it():

@@ -81,8 +81,8 @@ def test_slow_enough_the_lines_between_corners_are_drawn_exactly(planned, arm):
     assert line_deviation_mm(arm, fast) > 0.1
 
 
-# m: the legs' tolerance for the TCP, and 2 mrad of pitch on a 78 mm pen
-STRAIGHT = 0.5e-3 + 0.078 * 0.002 + 1e-6
+# m: the legs' tolerance, which holds the pen's tip (not the TCP) on its vertical
+STRAIGHT = OptimiserSettings().pen_leg_tolerance + 1e-6
 
 
 def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_higher(
@@ -90,7 +90,8 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
     """The reference lifts the pen 50 mm between strokes and stops up there; the optimiser
     rests on a stroke's last point, lifts the pen 2 mm straight up, and on its way to the next
     stroke takes the tip to the margin above the paper, then lands it straight down there
-    without having stopped."""
+    without having stopped. The legs hold the tip, not the TCP: the pen tilts about its tip
+    on them, more than a stroke's pitch tolerance allows, and the tip still goes straight."""
     plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
     assert plan.verification.passed, plan.verification.summary
     settings = OptimiserSettings()
@@ -99,8 +100,11 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
              if ends_stroke(plan.waypoints, before.waypoint)]
     pen_downs = sum(w.name.endswith("pen down") for w in plan.waypoints)
     assert len(lifts) == pen_downs  # after every stroke: to the next one, or the last lift
+    tilts = []
     for stage in lifts:
         tip = (body_frames(arm, stage.q, 0.0).frames["link5"] @ tip_local)[:, :3]
+        on_leg = np.arange(len(tip)) < np.argmax(tip[:, 2] >= settings.pen_leg)
+        tilts.append(np.abs(arm.pose(stage.q[on_leg])[:, 3] - arm.pose(stage.q[0])[3]).max())
         from_start = np.linalg.norm(tip[:, :2] - tip[0, :2], axis=1)
         inking = tip[:, 2] <= INKS
         leaving = np.arange(len(tip)) < np.argmax(~inking)
@@ -112,6 +116,7 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
             travelling = (from_start > 1e-3) & (to_end > 1e-3)  # off the legs
             assert travelling.any() and tip[travelling, 2].min() >= settings.pen_leg
             assert settings.margin <= tip[:, 2].max() < BaselineParams().pen_lift / 2
+    assert max(tilts) > 2 * settings.tolerance_pitch
 
 
 def test_the_modelled_servos_draw_worse_than_the_plan_and_better_when_slower(planned, arm):

@@ -38,8 +38,9 @@ CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
 # What the knot functions read besides a knot's own variables and its phases' anchors:
 # velocity, acceleration, jerk bounds of the tightest joint (3); each joint's velocity bound
 # (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
-# smoothness weight (1); lower and upper joint limits halfway between knots (8).
-GLOBALS = 20
+# smoothness weight (1); lower and upper joint limits halfway between knots (8); the point a
+# vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`).
+GLOBALS = 23
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,12 @@ def tcp_expr(arm: Arm, q):
 def link5_expr(arm: Arm, q):
     index, fixed = LINK_FROM_DH["link5"]
     return ca.mtimes(arm.link_frames_symbolic(q)[index], ca.DM(fixed))
+
+
+def held_expr(arm: Arm, q, point):
+    """The pose (x, y, z, pitch) of a point (3) given in the link5 frame."""
+    frame = link5_expr(arm, q)
+    return ca.vertcat(ca.mtimes(frame[:3, :3], point) + frame[:3, 3], -(q[1] + q[2] + q[3]))
 
 
 def box_distance_expr(p, centre, half, yaw):
@@ -151,13 +158,14 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     anchors, globals_ = ca.SX.sym("anchors", 8), ca.SX.sym("globals", GLOBALS)
     start, end, tolerance = anchors[:4], anchors[4:], globals_[7:11]
     out = _Constraints()
-    pose = tcp_expr(arm, q)
+    vertical = phase.kind in ("retreat", "approach")
+    pose = held_expr(arm, q, globals_[20:23]) if vertical else tcp_expr(arm, q)
     poses = [pose]
     if phase.kind == "segment" and not phase.last:
         poses.append(tcp_expr(arm, halfway))
     for at in poses:
         _path(out, phase.kind, at, start, end, tolerance)
-    if phase.kind in ("retreat", "approach"):
+    if vertical:
         # never below the stop the leg leaves or reaches, at its knots: a place that dips
         # under its own height would push the cube into what is below it (the legs' floor
         # and box constraints are relieved for the contact at the stop). Not halfway between
@@ -179,7 +187,7 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
 def _path(out: _Constraints, kind: str, pose, start, end, tolerance) -> None:
     """The path constraints of a phase of `kind` at a TCP pose (x, y, z, pitch)."""
     if kind in ("retreat", "approach"):
-        # straight up from (down to) the stop: its x, y and pitch all the way
+        # the held point straight up from (down to) the stop, the pitch near the stop's
         out.within(pose[0:2] - start[0:2], tolerance[0])
         stop = start if kind == "retreat" else end
         out.within(pose[3] - stop[3], tolerance[3])

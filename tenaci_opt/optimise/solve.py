@@ -14,6 +14,7 @@ from ..limits import JointLimits
 from . import compiled
 from .arm_floor import SOLIDS
 from .layout import Layout
+from .leg_point import leg_anchors, leg_point
 from .motions import Motion, Phase
 from .proxies import RELIEVED, Boxes, Pairs, Spheres, gripper_spheres, near_pairs
 from .seed import seed_derivatives
@@ -198,8 +199,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         x0 = warm
     x0 = np.clip(x0, lbx, ubx)
     order = "F"  # CasADi vec() stacks columns
-    anchors = np.column_stack([np.concatenate([p.start_pose, p.end_pose])
-                               for p in motion.phases])
+    point = leg_point(arm, spheres)
+    anchors = leg_anchors(arm, motion, q_start, q_end, point)
     p = np.concatenate([
         anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
@@ -208,10 +209,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         link_relief.T.ravel(order), [settings.margin + settings.cushion],
         [v_max.min(), a_max.min(), j_max.min()], v_max,
         [_leg_tolerance(spheres, settings), settings.tolerance_xy, settings.tolerance_pitch,
-         _vertical_pitch(spheres, settings)],
+         settings.vertical_pitch],
         [settings.smoothness],
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
-        np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0))])
+        np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0)), point])
     seconds, iterations = 0.0, []
     for name in _solvers(motion, settings):
         nlp = build_nlp(arm, structure, name)
@@ -239,12 +240,6 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
 def _leg_tolerance(spheres: Spheres, settings: OptimiserSettings) -> float:
     """How far off the vertical a leg may stray: a pen's, hardly at all."""
     return settings.pen_leg_tolerance if spheres.pen_tip.any() else settings.tolerance_xy
-
-
-def _vertical_pitch(spheres: Spheres, settings: OptimiserSettings) -> float:
-    """How far the pitch may turn along a vertical leg: a pen's tip, far below the TCP, goes
-    straight up or down only if the pitch keeps the strokes' tolerance."""
-    return settings.tolerance_pitch if spheres.pen_tip.any() else settings.vertical_pitch
 
 
 def _solvers(motion: Motion, settings: OptimiserSettings) -> tuple[Solver, ...]:
