@@ -22,6 +22,7 @@ from tenaci_opt.planners.optimised import OptimisedPlanner
 from tenaci_opt.program.tasks import build_program, task_scene
 from tenaci_opt.robot_geometry import body_frames
 from tenaci_opt.verify import verify_plan
+from tenaci_opt.verify.clearance_check import SITE_RADIUS, SITE_RISE
 from tenaci_opt.waypoint import Role
 
 from .conftest import REPO
@@ -193,6 +194,43 @@ def test_a_gripper_leg_holds_the_tcp_and_a_pen_leg_the_tip(arm):
                   carried=np.append(gripper.carried, True),
                   pen_tip=np.append(np.zeros(len(gripper.radii), bool), True))
     np.testing.assert_array_equal(leg_point(arm, pen), tip)
+
+
+def test_a_gripper_leg_leans_out_within_its_grasp_site(arm, monkeypatch):
+    """On its way up from a grasp (down to a place) the TCP may lean out of the vertical by
+    `leg_lean` per metre risen, in x and in y: the arm starts turning without braking first,
+    and the square's corner stays inside the verification's grasp site up to its top."""
+    from tenaci_opt.planners import optimised
+
+    settings = OptimiserSettings()
+    corner = np.sqrt(2) * (settings.tolerance_xy + settings.leg_lean * SITE_RISE)
+    assert settings.rise <= SITE_RISE and corner <= SITE_RADIUS
+    solved = []
+
+    def recording(*args, **kwargs):
+        solution = solve_motion(*args, **kwargs)
+        solved.append((args[2], solution))
+        return solution
+
+    solve_motion = optimised.solve_motion
+    monkeypatch.setattr(optimised, "solve_motion", recording)
+    planned = plan_task(TASK_2A, "optimised", arm)
+    assert planned.plan.verification.passed, planned.plan.verification.summary
+    leaned = 0.0
+    for motion, solution in solved:
+        first = 0
+        for phase in motion.phases:
+            knots = slice(first, first + phase.intervals + 1)
+            first += phase.intervals
+            if phase.kind not in ("retreat", "approach"):
+                continue
+            stop = phase.start_pose if phase.kind == "retreat" else phase.end_pose
+            tcp = arm.pose(solution.knots_q[knots])
+            off = np.abs(tcp[:, :2] - stop[:2]).max(axis=1)
+            allowed = settings.tolerance_xy + settings.leg_lean * (tcp[:, 2] - stop[2])
+            assert (off <= allowed + 1e-7).all()
+            leaned = max(leaned, float((off - settings.tolerance_xy).max()))
+    assert leaned > 0.5e-3  # and the lean is used
 
 
 def test_legs_rise_until_the_gripper_clears_what_is_under_it():
@@ -409,7 +447,7 @@ def below_stops(plan, arm) -> float:
             ends.append(plan.waypoints[plan.stages[k - 1].waypoint])
         tcp = arm.pose(stage.q)[:, :3]
         for stop in (w for w in ends if w.role is Role.STOP):
-            above = np.linalg.norm(tcp[:, :2] - stop.pose[:2], axis=1) < 0.001
+            above = np.linalg.norm(tcp[:, :2] - stop.pose[:2], axis=1) < SITE_RADIUS
             deepest = max(deepest, float(np.max(stop.z - tcp[above, 2], initial=0.0)))
     return deepest
 
@@ -418,11 +456,13 @@ def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path):
     """Cube 1's level place beside its holder (generated layout 6 of seed 1): the leg's top,
     high enough for the spheres, left the real finger 4 mm from the holder, and the free
     phase began there; the spheres grew for three rounds around a place that is relieved
-    like the leg, and the motion fell back at 4.9 mm."""
+    like the leg, and the motion fell back at 4.9 mm. With straight legs, as then: leaning
+    ones start that turn lower and get clear in one round."""
     path = tmp_path / "stack.toml"
     path.write_text(layout_text("stack", [(0.05, 0.225), (0.125, 0.125), (-0.125, 0.075)],
                                 ["back", "back", "down"], [(-0.025, 0.225)], "low leg", SCENE))
-    planned = plan_task(path, "optimised", arm)
+    straight = OptimisedPlanner(replace(OptimiserSettings(), leg_lean=0.0))
+    planned = plan_task(path, straight, arm)
     motions = planned.plan.settings["optimiser"]["motions"]
     leaving = next(m for m in motions if m["from"] == "cube 1 rotate place"
                    and m["to"] == "cube 2 rotate grip")

@@ -39,8 +39,9 @@ CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
 # velocity, acceleration, jerk bounds of the tightest joint (3); each joint's velocity bound
 # (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
 # smoothness weight (1); lower and upper joint limits halfway between knots (8); the point a
-# vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`).
-GLOBALS = 23
+# vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`); how
+# far a leg may lean out per metre risen (1).
+GLOBALS = 24
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,7 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     if phase.kind == "segment" and not phase.last:
         poses.append(tcp_expr(arm, halfway))
     for at in poses:
-        _path(out, phase.kind, at, start, end, tolerance)
+        _path(out, phase.kind, at, start, end, tolerance, globals_[23])
     if vertical:
         # never below the stop the leg leaves or reaches, at its knots: a place that dips
         # under its own height would push the cube into what is below it (the legs' floor
@@ -184,12 +185,15 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     return out.function(name, [q, halfway, anchors, globals_], [], [])
 
 
-def _path(out: _Constraints, kind: str, pose, start, end, tolerance) -> None:
-    """The path constraints of a phase of `kind` at a TCP pose (x, y, z, pitch)."""
+def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> None:
+    """The path constraints of a phase of `kind` at a TCP pose (x, y, z, pitch); a leg's
+    tolerance widens by `lean` per metre above its stop."""
     if kind in ("retreat", "approach"):
-        # the held point straight up from (down to) the stop, the pitch near the stop's
-        out.within(pose[0:2] - start[0:2], tolerance[0])
+        # the held point up from (down to) the stop inside a narrow square pyramid about
+        # its vertical (a round cone, in the offset's norm, made fatrop stall; an octagonal
+        # one, as wide, planned the same), the pitch near the stop's
         stop = start if kind == "retreat" else end
+        out.within(pose[0:2] - start[0:2], tolerance[0] + lean * (pose[2] - stop[2]))
         out.within(pose[3] - stop[3], tolerance[3])
     elif kind == "segment":
         along = end[0:3] - start[0:3]

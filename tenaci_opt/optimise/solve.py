@@ -45,6 +45,12 @@ class OptimiserSettings:
     pen_leg_tolerance: float = USUAL_TOLERANCE_XY
     tolerance_pitch: float = 0.002  # rad, on strokes (the pen tip moves 78 mm x the error)
     vertical_pitch: float = 0.3  # rad the pitch may change along a vertical leg
+    # m a gripper's leg may lean out of the vertical per metre risen, in x and in y, beyond
+    # tolerance_xy: so the arm starts turning on its way up instead of braking first. Held
+    # within what the site allows: 2.8 mm off at most at the top of a 30 mm leg, inside the
+    # verification's grasp site (3 mm, `SITE_RADIUS`), and 1.8 mm at most as a cube's bottom
+    # rises past its holder's 19.8 mm walls (2 mm play each side)
+    leg_lean: float = 0.05
     # m of straight vertical retreat and approach at a grasp or release: as much as the site
     # needs (`legs`), within these
     min_rise: float = 0.005
@@ -212,7 +218,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
          settings.vertical_pitch],
         [settings.smoothness],
         np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
-        np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0)), point])
+        np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0)), point,
+        [_leg_lean(spheres, settings)]])
     seconds, iterations = 0.0, []
     for name in _solvers(motion, settings):
         nlp = build_nlp(arm, structure, name)
@@ -235,6 +242,11 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name,
                           tuple(iterations))
+
+
+def _leg_lean(spheres: Spheres, settings: OptimiserSettings) -> float:
+    """How far a leg may lean out per metre risen: a pen's not at all."""
+    return 0.0 if spheres.pen_tip.any() else settings.leg_lean
 
 
 def _leg_tolerance(spheres: Spheres, settings: OptimiserSettings) -> float:
