@@ -1,9 +1,10 @@
 """Splitting a waypoint list into motions between stops, and each motion into phases.
 
 A motion runs from one stop to the next at rest. Its phases carry its path constraints:
-- `retreat` / `approach`: the TCP keeps the x, y and pitch of the stop it leaves (or
-  reaches) over a rise of a few centimetres, so the fingers clear holder walls around a grasp
-  (`with_rises` sets each leg to what its site needs);
+- `retreat` / `approach`: the TCP (a pen's tip, `leg_point`) keeps near the x, y and pitch
+  of the stop it leaves (or reaches) over a rise of a few centimetres, so the fingers clear
+  holder walls around a grasp (`with_rises` sets each leg to what its site needs); a
+  gripper's may lean out a little as it rises (`OptimiserSettings.leg_lean`);
 - `segment`: the TCP follows the straight segment between two poses within a tolerance (a
   drawing stroke, point to point);
 - `free`: only limits and clearance; the vias in between are hints for the seed.
