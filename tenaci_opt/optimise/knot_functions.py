@@ -186,8 +186,9 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
 
 
 def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> None:
-    """The path constraints of a phase of `kind` at a TCP pose (x, y, z, pitch); a leg's
-    tolerance widens by `lean` per metre above its stop."""
+    """The path constraints of a phase of `kind` at a pose (x, y, z, pitch): the TCP's on a
+    stroke, the held point's on a leg, whose tolerance widens by `lean` per metre above its
+    stop."""
     if kind in ("retreat", "approach"):
         # the held point up from (down to) the stop inside a narrow square pyramid about
         # its vertical (a round cone, in the offset's norm, made fatrop stall; an octagonal
