@@ -185,7 +185,7 @@ def test_a_gripper_leg_holds_the_tcp_and_a_pen_leg_the_tip(arm):
 
     gripper = gripper_spheres(0.01, None)
     q = np.array([0.4, -0.3, 0.5, 0.9])
-    at = np.array(held_expr(arm, ca.DM(q), ca.DM(leg_point(arm, gripper)))).ravel()
+    at = np.array(held_expr(arm, ca.DM(q), ca.DM(leg_point(gripper)))).ravel()
     np.testing.assert_allclose(at, arm.pose(q), atol=1e-12)
     tip = np.array([0.12, 0.0, -0.08])  # a sphere marked as a pen's tip
     pen = replace(gripper, centres=np.vstack([gripper.centres, tip]),
@@ -193,7 +193,7 @@ def test_a_gripper_leg_holds_the_tcp_and_a_pen_leg_the_tip(arm):
                   fingers=np.append(gripper.fingers, False),
                   carried=np.append(gripper.carried, True),
                   pen_tip=np.append(np.zeros(len(gripper.radii), bool), True))
-    np.testing.assert_array_equal(leg_point(arm, pen), tip)
+    np.testing.assert_array_equal(leg_point(pen), tip)
 
 
 def test_a_gripper_leg_leans_out_within_its_grasp_site(arm, monkeypatch):

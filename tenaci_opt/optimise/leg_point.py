@@ -12,18 +12,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
-from ..robot_geometry import body_frames
+from ..robot_geometry import body_frames, tcp_from_link5
 from .motions import Motion
 from .proxies import Spheres
 
 
-def leg_point(arm: Arm, spheres: Spheres) -> np.ndarray:
+def leg_point(spheres: Spheres) -> np.ndarray:
     """(3,) the held point in the link5 frame: a pen's tip when the spheres carry one."""
     if spheres.pen_tip.any():
         return spheres.centres[np.flatnonzero(spheres.pen_tip)[0]]
-    q = np.zeros(4)
-    link5 = body_frames(arm, q, 0.0).frames["link5"]
-    return (np.linalg.inv(link5) @ np.append(arm.pose(q)[:3], 1.0))[:3]
+    return tcp_from_link5()[:3, 3]
 
 
 def leg_anchors(arm: Arm, motion: Motion, q_start, q_end, point: np.ndarray) -> np.ndarray:

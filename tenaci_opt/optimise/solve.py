@@ -205,7 +205,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         x0 = warm
     x0 = np.clip(x0, lbx, ubx)
     order = "F"  # CasADi vec() stacks columns
-    point = leg_point(arm, spheres)
+    point = leg_point(spheres)
     anchors = leg_anchors(arm, motion, q_start, q_end, point)
     p = np.concatenate([
         anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
