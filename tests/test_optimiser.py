@@ -21,6 +21,7 @@ from tenaci_opt.planners import PlanningProblem
 from tenaci_opt.planners.optimised import OptimisedPlanner
 from tenaci_opt.program.tasks import build_program, task_scene
 from tenaci_opt.robot_geometry import body_frames
+from tenaci_opt.shapes import Primitive, translation
 from tenaci_opt.verify import verify_plan
 from tenaci_opt.verify.clearance_check import SITE_RADIUS, SITE_RISE
 from tenaci_opt.waypoint import Role
@@ -178,6 +179,31 @@ def test_near_a_stop_a_pair_needs_no_more_clearance_than_the_stop_has():
                        anchor=np.array([0, 0, -1, -1, 4]))
     np.testing.assert_allclose(pairs.relief[:, 0], [0.0035, 0.0035, 0.0, RELIEVED, 0.0])
     assert (pairs.relief[:, 1:] == RELIEVED).all()  # padding slots
+
+
+@pytest.mark.parametrize("primitive", [
+    Primitive.box((-0.0125, -0.0125, -0.01), (0.0125, 0.0125, 0.01)),
+    Primitive.cylinder(0.005, 0.0625, translation(0.01, 0.0, 0.02) @ np.array(  # lying in x
+        [[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1.0]]))], ids=["box", "cylinder"])
+def test_a_carried_primitive_lies_within_its_spheres(primitive):
+    """Every point of a carried box or cylinder (its surface and inside, sampled) is inside
+    one of its spheres, and a cylinder's spheres reach no farther off its axis than needed."""
+    from tenaci_opt.optimise.proxies import _covering_spheres
+
+    rng = np.random.default_rng(3)
+    half = primitive.half_extents
+    local = rng.uniform(-half, half, (20000, 3))
+    local = np.vstack([local, np.clip(local * 10, -half, half)])  # many on the faces and edges
+    points = local @ primitive.pose[:3, :3].T + primitive.pose[:3, 3]
+    inside = primitive.contains(points)
+    spheres = _covering_spheres(primitive)
+    centres = np.array([primitive.pose[:3, :3] @ c + primitive.pose[:3, 3] for c, _ in spheres])
+    radii = np.array([r for _, r in spheres])
+    gaps = np.linalg.norm(points[:, None] - centres[None], axis=2) - radii
+    assert inside.sum() > 10000 and (gaps[inside].min(axis=1) <= 1e-12).all()
+    if primitive.kind == "cylinder":
+        radius, height = primitive.size
+        assert len(spheres) == 2 and radii.max() == pytest.approx(np.hypot(radius, height / 4))
 
 
 def test_a_gripper_leg_holds_the_tcp_and_a_pen_leg_the_tip(arm):

@@ -15,6 +15,7 @@ import numpy as np
 from ..collision import Attachment
 from ..robot_geometry import FINGER_X, FINGER_Y, body_frames
 from ..scene import SceneObject
+from ..shapes import Primitive
 
 PEN_TIP_RADIUS = 0.001  # m: the tip's ball
 PEN_TIP_RAMP = 4  # knots of a transfer over which the tip's height above the paper rises to
@@ -69,11 +70,10 @@ def gripper_spheres(opening: float, attachment: Attachment | None) -> Spheres:
         carried.append(False)
     if attachment is not None:
         for primitive in attachment.obj.primitives:
-            half = primitive.half_extents
             pose = attachment.T_link5_object @ primitive.pose
-            for signs in product((-0.5, 0.5), repeat=3):
-                centres.append((pose @ np.append(half * signs, 1.0))[:3])
-                radii.append(float(np.linalg.norm(half / 2)))
+            for centre, radius in _covering_spheres(primitive):
+                centres.append((pose @ np.append(centre, 1.0))[:3])
+                radii.append(radius)
                 fingers.append(False)
                 carried.append(True)
     pen_tip = [False] * len(radii)
@@ -85,6 +85,20 @@ def gripper_spheres(opening: float, attachment: Attachment | None) -> Spheres:
         pen_tip.append(True)
     return Spheres(np.array(centres), np.array(radii), np.array(fingers), np.array(carried),
                    np.array(pen_tip))
+
+
+def _covering_spheres(primitive: Primitive) -> list[tuple[np.ndarray, float]]:
+    """Spheres (centre in the primitive's frame, radius) whose union holds the primitive: a
+    box's 8 octants each in the sphere through its corners; a cylinder's two halves each in
+    the sphere about its axis through its rims (a pen's shaft: 2 spheres where the box's
+    corners took 8, and reaching 16.4 mm off its axis where their union reached 19.5)."""
+    if primitive.kind == "cylinder":
+        radius, height = primitive.size
+        return [(np.array([0.0, 0.0, side * height / 4]), float(np.hypot(radius, height / 4)))
+                for side in (-1.0, 1.0)]
+    half = primitive.half_extents
+    return [(half * np.array(signs), float(np.linalg.norm(half / 2)))
+            for signs in product((-0.5, 0.5), repeat=3)]
 
 
 @dataclass(frozen=True)
