@@ -8,7 +8,11 @@ import pytest
 
 from tenaci_opt.batch.layouts import SCENE, layout_text
 from tenaci_opt.optimise.knot_functions import (
+    CONTROL_UNITS,
+    GLOBALS,
+    STATE_UNITS,
     box_distance_expr,
+    dynamics_function,
     held_expr,
     link5_expr,
     tcp_expr,
@@ -16,6 +20,7 @@ from tenaci_opt.optimise.knot_functions import (
 from tenaci_opt.optimise.leg_point import leg_point
 from tenaci_opt.optimise.motions import split_motions
 from tenaci_opt.optimise.solve import OptimiserSettings
+from tenaci_opt.optimise.transcription import POSITION_INSET
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners import PlanningProblem
 from tenaci_opt.planners.optimised import OptimisedPlanner
@@ -285,9 +290,41 @@ def test_legs_of_a_motion_move_with_their_heights(planned):
     np.testing.assert_array_equal(free.end_pose, approach.start_pose)
 
 
+def test_a_cubic_whose_control_points_keep_the_limits_keeps_them_throughout():
+    """The dynamics function bounds each interval's two inner Bezier control points: any
+    interval that passes (random knot states and jerks) stays within the limits at every
+    instant, where the knots and the halfway point alone would let some cubics out."""
+    dynamics = dynamics_function(True, False, False)
+    globals_ = np.zeros(GLOBALS)
+    globals_[2:7] = 600.0, 5.0, 5.0, 5.0, 5.0  # bounds the velocity constraints never reach
+    globals_[12:16], globals_[16:20] = -1.0, 1.0  # the joint limits
+    rng = np.random.default_rng(5)
+    tau = np.linspace(0.0, 1.0, 201)[:, None]
+    kept = escaped = missed = 0
+    for _ in range(400):
+        # near the upper limit, slowing towards it: the cubic may peak between the samples
+        q, v = rng.uniform(0.97, 1.0, 4), rng.uniform(-0.3, 0.6, 4)
+        a, j, h = rng.uniform(-30, 10, 4), rng.uniform(-600, 600, 4), rng.uniform(0.02, 0.08)
+        z = np.concatenate([q, v, a, [h], j, [h]]) / np.concatenate([STATE_UNITS, CONTROL_UNITS])
+        _, constraints, halfway, _ = (np.array(out).ravel() for out in dynamics.function(
+            z, globals_))
+        t = tau * h
+        cubic = q + v * t + a * t**2 / 2 + j * t**3 / 6
+        inside = np.abs(cubic).max() <= 1.0
+        if (constraints <= dynamics.ubg).all() and np.abs(cubic[-1]).max() <= 1.0:
+            kept += 1  # (the next knot is bounded as a variable)
+            assert inside
+        elif np.abs(cubic[[0, -1]]).max() <= 1.0 and np.abs(halfway).max() <= 1.0:
+            missed += not inside  # the knots and halfway in, the cubic out
+        escaped += not inside
+    assert kept > 50 and missed > 0 and escaped > missed
+
+
 def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
-    """A generated stack whose rotate place puts joint 3 at its limit: the knots cannot keep
-    the inset there, so halfway between them the cubic is held too (it passed by 2.6 mrad)."""
+    """A generated stack whose rotate place puts joint 3 0.4 mrad from its limit, inside the
+    inset the knots keep: the bound there is the stop itself, and between the knots the
+    cubics' control points hold it (with the knots alone it passed by 2.6 mrad, with the
+    halfway points too by 0.15 mrad on another layout)."""
     from tenaci_opt.pipeline import plan_task
 
     from .conftest import DATA
@@ -296,7 +333,7 @@ def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
     position = plan.verification.details["limits"]["position"]
     assert position["passed"] and position["excess_rad"] == 0.0
     ends = [stage.q[-1] for stage in plan.stages]
-    assert max(q[2] for q in ends) > arm.limits.upper[2] - 0.02  # a stop within the inset
+    assert max(q[2] for q in ends) > arm.limits.upper[2] - POSITION_INSET  # within the inset
 
 
 def test_a_stop_in_contact_is_turned_about_its_tcp(planned):

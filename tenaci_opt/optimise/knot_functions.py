@@ -38,7 +38,7 @@ CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
 # What the knot functions read besides a knot's own variables and its phases' anchors:
 # velocity, acceleration, jerk bounds of the tightest joint (3); each joint's velocity bound
 # (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
-# smoothness weight (1); lower and upper joint limits halfway between knots (8); the point a
+# smoothness weight (1); lower and upper joint limits between knots (8); the point a
 # vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`); how
 # far a leg may lean out per metre risen (1).
 GLOBALS = 24
@@ -137,12 +137,14 @@ def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> Kno
                            a + j * h, h) / ca.DM(STATE_UNITS)
         if same_phase:
             out.add(h - s_prev, 0, 0)  # one duration per phase
-        # halfway through (from the exact cubic), within the limits themselves: the knots
-        # keep the inset, but not where a stop is nearer a limit than that, and then the
-        # cubic can bulge
+        # The interval's cubic lies within the hull of its Bezier control points: the knots
+        # (bounded as variables) and these two, so bounding them holds the joint limits
+        # everywhere between knots, not only at samples of it
+        inner = ca.horzcat(q + v * h / 3, q + 2 * v * h / 3 + a * h**2 / 6)
+        for control in (inner[:, 0], inner[:, 1]):
+            out.add(control - q_limits[4:], -ca.inf, 0)
+            out.add(q_limits[:4] - control, -ca.inf, 0)
         halfway = q + v * h / 2 + a * h**2 / 8 + j * h**3 / 48
-        out.add(halfway - q_limits[4:], -ca.inf, 0)
-        out.add(q_limits[:4] - halfway, -ca.inf, 0)
         velocity_with_bulge(h)
         cost = h + weight * ca.sumsqr(j) * h / jerk_max**2
     if phase_ends:

@@ -20,7 +20,6 @@ from .proxies import RELIEVED, Boxes, Pairs, Spheres, gripper_spheres, near_pair
 from .seed import seed_derivatives
 from .transcription import (
     H_MIN,
-    MIDPOINT_INSET,
     POSITION_INSET,
     Solver,
     Structure,
@@ -217,8 +216,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         [_leg_tolerance(spheres, settings), settings.tolerance_xy, settings.tolerance_pitch,
          settings.vertical_pitch],
         [settings.smoothness],
-        np.minimum(np.array(limits.lower) + MIDPOINT_INSET, ends.min(axis=0)),
-        np.maximum(np.array(limits.upper) - MIDPOINT_INSET, ends.max(axis=0)), point,
+        lower, upper, point,
         [_leg_lean(spheres, settings)]])
     seconds, iterations = 0.0, []
     for name in _solvers(motion, settings):

@@ -4,8 +4,9 @@ Decision variables (`layout`, in stage order): joint position, velocity and acce
 every knot, the jerk and duration of every interval (equal within a phase). Integrating
 constant jerk exactly keeps the acceleration piecewise linear, so |a| and |j| bounded at the
 knots hold everywhere; velocity is piecewise quadratic and bulges at most j_max h^2 / 8
-above its knot values, which the velocity constraint includes. Positions are kept 0.02 rad
-inside the limits for the same reason (a_max h^2 / 8 with h <= H_MAX).
+above its knot values, which the velocity constraint includes. Each interval's cubic lies
+within the hull of its four Bezier control points (the two knots and two more, linear in
+the knot's state and bilinear in the duration), which keep the joint limits.
 
 Everything that changes between motions (end configurations, phase anchors, spheres, boxes,
 masks and reliefs, limits, margin) is a parameter, so one solver serves every motion of one
@@ -54,8 +55,10 @@ def interval_bound(kind: str) -> float:
     return H_MAX_SEGMENT if kind == "segment" else H_MAX
 
 
-POSITION_INSET = 0.02  # rad kept free at the joint limits for the bulge between knots
-MIDPOINT_INSET = 0.001  # rad, the same halfway between knots (the cubic peaks off halfway)
+# rad kept free at the joint limits, at the knots and between them (the dynamics function
+# holds each interval's Bezier control points): the verification's spline through the 10 ms
+# set-points may stray a little past the cubics it samples
+POSITION_INSET = 0.001
 IPOPT_PRINT_LEVEL = 0  # 5 to watch the iterations
 MAX_ITERATIONS = 300  # a motion that needs more falls back (measured: most need < 150)
 # strokes in a narrow corridor (0.1 mm, the drawing trade-off's tightest; IPOPT's alone) take
