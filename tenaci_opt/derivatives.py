@@ -40,13 +40,16 @@ def _padded(stage: Stage) -> tuple[np.ndarray, np.ndarray]:
 
 
 def finite_differences(stage: Stage) -> list[tuple[np.ndarray, np.ndarray]]:
-    """[(times, values)] for velocity, acceleration and jerk by finite differences."""
-    t, q = _padded(stage)
+    """[(times, values)] for velocity, acceleration and jerk by finite differences: k! times
+    the k-th divided difference of the set-points, which is exact on a polynomial of degree
+    k whatever the spacing (the set-points of a stage need not be evenly spaced), at the
+    middle of the samples it spans."""
+    samples, q = _padded(stage)
     out = []
-    values = q
-    for _ in range(3):
-        dt = np.diff(t)
-        values = np.diff(values, axis=0) / dt[:, None]
+    values, t = q, samples
+    for order in range(1, 4):
+        span = (samples[order:] - samples[:-order]) / order
+        values = np.diff(values, axis=0) / span[:, None]
         t = (t[1:] + t[:-1]) / 2
         out.append((t, values))
     return out

@@ -29,6 +29,15 @@ def sample_times(duration: float, period: float) -> np.ndarray:
     return np.arange(count) * period
 
 
+def on_grid(start: float, duration: float, period: float) -> np.ndarray:
+    """The times in (0, duration), from a stage's start, that fall on the plan's period grid
+    (multiples of `period` from the plan's start, the stage starting `start` s into it)."""
+    period = positive_float(period, "period")
+    first = np.ceil(start / period - 1e-9) * period - start  # the first grid time, >= 0
+    times = np.arange(first, duration, period)
+    return times[(times > 1e-9) & (times < duration - 1e-9)]
+
+
 def spline(knot_times, knot_values, ends: SplineEnds = "natural") -> CubicSpline:
     """A cubic spline per column of knot_values (k, d) through times (k,), k >= 2.
 

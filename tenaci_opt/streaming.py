@@ -244,9 +244,13 @@ def stream_plan(plan: Plan, limits: JointLimits, settings: StreamSettings | None
     plan_start = period * len(generator.rows)
     # the plan's clock, one period a cycle, held at each gripper command
     pending = list(trajectory.gripper)
-    gripper, clock = [], [0.0]
+    # the reference's first state is the plan's start at rest, where the goals stand (the
+    # B-spline's state there needs the sample before too)
+    gripper, clock = [], [0.0, 0.0]
     while clock[-1] < trajectory.duration:
-        plan_time = clock[-1] + period
+        # the next time on the plan's period grid (a hold ends off it, at a stage's end):
+        # where an optimised plan's set-points are, so the goals sample the motion itself
+        plan_time = (np.floor(clock[-1] / period + 1e-9) + 1) * period
         if pending and plan_time >= pending[0].t - 1e-9:
             command = pending.pop(0)
             # the gripper acts when the arm, `lead` behind its goals, is on the stop

@@ -3,13 +3,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tenaci_opt.derivatives import finite_differences
 from tenaci_opt.errors import InvalidInputError
 from tenaci_opt.interpolation import (
     evenly_timed_spline,
+    on_grid,
     rest_to_rest_cubic,
     sample_times,
     spline,
 )
+from tenaci_opt.plan import Stage
 
 
 def test_sample_times_follow_the_reference():
@@ -19,6 +22,29 @@ def test_sample_times_follow_the_reference():
     np.testing.assert_allclose(sample_times(0.0, 0.05), [0.0])
     with pytest.raises(InvalidInputError, match="period"):
         sample_times(1.0, 0.0)
+
+
+def test_a_stage_s_grid_times_are_the_plan_s():
+    """A stage starting 0.123 s into the plan has its set-points on the plan's 10 ms grid."""
+    np.testing.assert_allclose(on_grid(0.123, 0.05, 0.01), [0.007, 0.017, 0.027, 0.037, 0.047])
+    np.testing.assert_allclose(on_grid(0.12, 0.031, 0.01), [0.01, 0.02, 0.03])  # on it
+    np.testing.assert_allclose(on_grid(0.0, 0.01, 0.01), [])  # the ends are not grid times
+
+
+def test_finite_differences_are_exact_on_a_cubic_however_spaced():
+    """k! times the k-th divided difference: a cubic's jerk exactly, also where the set-points
+    are unevenly spaced (a stage's first and last steps, off its grid); iterating first
+    differences at midpoints read it 8% low here."""
+    t = np.array([0.0, 0.002, 0.012, 0.022, 0.032, 0.035])
+    c = np.array([0.3, -1.0, 4.0, 7.0])
+    q = np.tile((c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3)[:, None], (1, 4))
+    (_, v), (_, a), (_, j) = finite_differences(Stage(t=t, q=q, gripper=0.0))
+    inner = slice(1, -1)  # leaving out the padding's rest samples before and after
+    np.testing.assert_allclose(j[inner], 6 * c[3], rtol=1e-9)
+    # twice the second divided difference of a cubic: 2 c2 + 2 c3 (t0 + t1 + t2)
+    np.testing.assert_allclose(a[inner, 0], 2 * c[2] + 2 * c[3] * (t[:-2] + t[1:-1] + t[2:]),
+                               rtol=1e-9)
+    np.testing.assert_allclose(v[inner, 0], np.diff(q[:, 0]) / np.diff(t), rtol=1e-12)
 
 
 def test_rest_to_rest_cubic_end_conditions():

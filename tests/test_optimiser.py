@@ -122,6 +122,18 @@ def test_optimised_plan_of_2a_verifies_clean_and_fast(optimised_2a, planned, arm
     assert plan.duration < 0.6 * scaled.duration
 
 
+def test_optimised_set_points_lie_on_the_plan_s_period_grid(optimised_2a):
+    """Every set-point of an optimised stage but its first and last is at a multiple of the
+    period from the plan's start, where the stream samples the plan."""
+    plan = optimised_2a.plan
+    period = plan.settings["period"]
+    for start, stage in zip(plan.stage_starts, plan.stages, strict=True):
+        if stage.interpolation == "optimised" and stage.t.size > 2:
+            cycles = (start + stage.t[1:-1]) / period
+            np.testing.assert_allclose(cycles, np.round(cycles), atol=1e-6)
+            assert np.diff(stage.t).max() <= period + 1e-9
+
+
 def test_stops_are_reached_exactly(optimised_2a, arm):
     plan = optimised_2a.plan
     for stage in plan.stages:

@@ -31,17 +31,24 @@ def test_the_stream_of_an_optimised_plan_follows_it_within_the_limits(planned, a
     within_limits(streamed, arm.limits)
     trajectory = PlanTrajectory.of(plan)
     t = streamed.command.t
-    assert len(streamed.holds) == len(trajectory.gripper) > 0  # held at each gripper command
+    # held one cycle at the start (the B-spline's first state at rest there), then at each
+    # gripper command
+    assert streamed.holds[0] == (0.0, pytest.approx(settings.period))
+    np.testing.assert_allclose([t for t, _ in streamed.holds[1:]],
+                               [command.t for command in trajectory.gripper], atol=1e-12)
+    assert trajectory.gripper
     # the goals are where the plan is, on the stream's clock
     plan_t = np.linspace(0.0, trajectory.duration, 400)
     sent = streamed.command.t
     at = streamed.command_time(plan_t)
     goals = np.column_stack([np.interp(at, sent, streamed.command.goals[:, j]) for j in range(4)])
-    # Within some mrad: the stream follows a B-spline of the plan's positions (a P^2 / 6
-    # below them) and, where a stage ends off the 10 ms grid, its jerk goes past the bound
-    # for a cycle, which the stream does not follow (measured: 16 mrad at worst, 4.6 rms).
+    # Within a mrad: the stream follows a B-spline of the plan's positions, a P^2 / 6 x the
+    # acceleration off them (0.5 mrad at 30 rad/s^2), reaching each of its states in one
+    # cycle: it starts at rest on the plan's start, and the optimised set-points lie on the
+    # stream's 10 ms grid (16 mrad at worst before, 4.6 rms, where it started off the
+    # B-spline's first state and the stages' set-points off the grid)
     error = np.abs(goals - trajectory.state(plan_t)[0])
-    assert error.max() < 0.02 and np.sqrt(np.mean(error**2)) < 0.005
+    assert error.max() < 0.001 and np.sqrt(np.mean(error**2)) < 0.0005
     assert streamed.gripper and all(g.t <= t[-1] for g in streamed.gripper)
     np.testing.assert_allclose(streamed.velocity[-1], 0.0, atol=1e-9)  # ends at rest
 

@@ -80,9 +80,10 @@ class OptimiserSettings:
     # The same resample reads a velocity that peaks at the bound up to ~1e-5 of it high
     # (measured: 4.80005 rad/s on 3-star-and-circle's last lift, velocity-bound on joint 4).
     velocity_headroom: float = 0.999
-    # And below the jerk bound: the plan's interpolation between its 10 ms set-points (a
-    # cubic spline) reads the jerk up to ~4% high at its switches, which the streamer,
-    # keeping the bound, could not follow in one cycle.
+    # And below the jerk bound: ruckig, streaming the plan, meets each cycle's state exactly
+    # only with some jerk to spare (with none, on 2a-demo-day it lost the plan for a second,
+    # by up to 0.96 rad), and the resample's acceleration rings with the jerk's switches
+    # (3-enjoy's peak: 0.984 of the bound at 0.95, 0.998 at 0.99; measured).
     jerk_headroom: float = 0.95
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..collision import CollisionWorld
 from ..errors import InvalidInputError, UnreachableError
-from ..interpolation import sample_times
+from ..interpolation import on_grid, sample_times
 from ..optimise.arm_floor import SMOOTHING_ERROR, link_floor_heights
 from ..optimise.legs import leg_height
 from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
@@ -92,7 +92,8 @@ class OptimisedPlanner:
                 stages.extend(st for st in fallback_plan.stages
                               if motion.start < st.waypoint <= motion.end)
                 continue
-            stages.append(self._stage(arm, motion, solution, waypoints, problem.period))
+            elapsed = sum(stage.duration for stage in stages)
+            stages.append(self._stage(arm, motion, solution, waypoints, problem.period, elapsed))
         fallbacks = [e for e in report if e["status"] == "fallback"]
         settings = {**problem.settings, "period": problem.period,
                     "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
@@ -104,13 +105,16 @@ class OptimisedPlanner:
     # -- pieces -------------------------------------------------------------------------
 
     def _stage(self, arm, motion: Motion, solution: MotionSolution, waypoints,
-               period: float) -> Stage:
-        """The solved motion as set-points, every period and at the end (the stop, or the
-        corner of a stroke). A drawing motion's set-points put exactly onto its line, or
-        onto its chords with their joints rounded, where that keeps the limits."""
+               period: float, start: float) -> Stage:
+        """The solved motion as set-points at its start, on the plan's period grid (the stage
+        starting `start` s into the plan) and at its end (the stop, or the corner of a
+        stroke). A drawing motion's set-points put exactly onto its line, or onto its chords
+        with their joints rounded, where that keeps the limits."""
         s = self.settings
-        times = np.unique(np.append(sample_times(solution.duration, period), solution.duration))
+        times = np.concatenate([[0.0], on_grid(start, solution.duration, period),
+                                [solution.duration]])
         times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
+        times[-1] = solution.duration
         stage = Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
                       interpolation="optimised", name=waypoints[motion.end].name,
                       waypoint=motion.end)
