@@ -169,9 +169,15 @@ def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm)
     slow = OptimisedPlanner(replace(OptimiserSettings(), stroke_paces=((stroke.name, 0.5),)))
     plan = plan_task(task, slow, arm).plan
     assert plan.verification.passed, plan.verification.summary
+    later = False
     for a, b in zip(default.stages, plan.stages, strict=True):
         if a.name == stroke.name:
             assert b.duration > 1.5 * a.duration
+            later = True
+        elif later and default.waypoints[a.waypoint].role is not Role.PASS_THROUGH:
+            # solved the same, but starting later its set-points fall elsewhere on the
+            # plan's grid, where its retiming (`squeeze`) reads them: 0.4% faster here
+            assert b.duration == pytest.approx(a.duration, rel=0.01)
         else:
             assert b.duration == pytest.approx(a.duration, rel=1e-6)
 

@@ -57,6 +57,11 @@ def stop_indices(waypoints) -> list[int]:
     return stops
 
 
+def is_drawing(motion: Motion) -> bool:
+    """A stroke: the pen on the paper from its first drawing point to its last."""
+    return all(phase.kind == "segment" for phase in motion.phases)
+
+
 def is_gripper_event(waypoints, index: int) -> bool:
     return index > 0 and waypoints[index].gripper != waypoints[index - 1].gripper
 

@@ -80,11 +80,15 @@ class OptimiserSettings:
     # The same resample reads a velocity that peaks at the bound up to ~1e-5 of it high
     # (measured: 4.80005 rad/s on 3-star-and-circle's last lift, velocity-bound on joint 4).
     velocity_headroom: float = 0.999
-    # And below the jerk bound: ruckig, streaming the plan, meets each cycle's state exactly
-    # only with some jerk to spare (with none, on 2a-demo-day it lost the plan for a second,
-    # by up to 0.96 rad), and the resample's acceleration rings with the jerk's switches
+    # And below the jerk bound: the resample's acceleration rings with the jerk's switches
     # (3-enjoy's peak: 0.984 of the bound at 0.95, 0.998 at 0.99; measured).
     jerk_headroom: float = 0.95
+    # What the headrooms leave unused, each solved motion (but a stroke, held at its pace)
+    # takes back: it is retimed, uniformly, until its set-points meet these shares of the
+    # velocity, acceleration and jerk bounds as the verification measures them (`squeeze`).
+    # The jerk keeps 1%: ruckig, streaming the plan, meets each cycle's state exactly only
+    # with some to spare (with none, on 2a-demo-day it lost the plan by up to 0.96 rad).
+    squeeze_shares: tuple[float, float, float] = (0.999, 0.999, 0.99)
 
 
 def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
@@ -126,6 +130,12 @@ class MotionSolution:
     @property
     def duration(self) -> float:
         return float(self.h.sum())
+
+    def retimed(self, scale: float) -> MotionSolution:
+        """The same path with every duration multiplied by `scale` (velocity / scale,
+        acceleration / scale^2, jerk / scale^3)."""
+        return replace(self, knots_v=self.knots_v / scale, knots_a=self.knots_a / scale**2,
+                       jerk=self.jerk / scale**3, h=self.h * scale)
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         """q at times (n,) in [0, duration], exactly (cubic within each interval)."""

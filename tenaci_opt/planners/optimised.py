@@ -6,6 +6,7 @@ stages of that motion (marked in the plan) when it cannot be made to work."""
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -14,7 +15,13 @@ from ..errors import InvalidInputError, UnreachableError
 from ..interpolation import on_grid, sample_times
 from ..optimise.arm_floor import SMOOTHING_ERROR, link_floor_heights
 from ..optimise.legs import leg_height
-from ..optimise.motions import Motion, is_gripper_event, split_motions, with_rises
+from ..optimise.motions import (
+    Motion,
+    is_drawing,
+    is_gripper_event,
+    split_motions,
+    with_rises,
+)
 from ..optimise.on_strokes import keeps_limits, onto_path, stroke_paths
 from ..optimise.proxies import (
     PEN_TIP_RADIUS,
@@ -37,6 +44,7 @@ from ..optimise.solve import (
     paced,
     solve_motion,
 )
+from ..optimise.squeeze import squeezed
 from ..optimise.stops import TOUCHING, MovedStop, clear_stop, stops_in_contact
 from ..plan import Plan, Stage
 from ..robot_geometry import GRIPPER_BODIES
@@ -93,6 +101,11 @@ class OptimisedPlanner:
                               if motion.start < st.waypoint <= motion.end)
                 continue
             elapsed = sum(stage.duration for stage in stages)
+            if not is_drawing(motion):  # a stroke keeps the pace it was solved at
+                set_points = partial(self._set_points, motion, waypoints=waypoints,
+                                     period=problem.period, start=elapsed)
+                solution, scale = squeezed(solution, set_points, arm.limits, s.squeeze_shares)
+                entry.update(duration=round(solution.duration, 4), squeeze=round(scale, 4))
             stages.append(self._stage(arm, motion, solution, waypoints, problem.period, elapsed))
         fallbacks = [e for e in report if e["status"] == "fallback"]
         settings = {**problem.settings, "period": problem.period,
@@ -104,20 +117,26 @@ class OptimisedPlanner:
 
     # -- pieces -------------------------------------------------------------------------
 
-    def _stage(self, arm, motion: Motion, solution: MotionSolution, waypoints,
-               period: float, start: float) -> Stage:
+    @staticmethod
+    def _set_points(motion: Motion, solution: MotionSolution, waypoints, period: float,
+                    start: float) -> Stage:
         """The solved motion as set-points at its start, on the plan's period grid (the stage
         starting `start` s into the plan) and at its end (the stop, or the corner of a
-        stroke). A drawing motion's set-points put exactly onto its line, or onto its chords
-        with their joints rounded, where that keeps the limits."""
-        s = self.settings
+        stroke)."""
         times = np.concatenate([[0.0], on_grid(start, solution.duration, period),
                                 [solution.duration]])
         times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
         times[-1] = solution.duration
-        stage = Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
-                      interpolation="optimised", name=waypoints[motion.end].name,
-                      waypoint=motion.end)
+        return Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
+                     interpolation="optimised", name=waypoints[motion.end].name,
+                     waypoint=motion.end)
+
+    def _stage(self, arm, motion: Motion, solution: MotionSolution, waypoints,
+               period: float, start: float) -> Stage:
+        """The solved motion's set-points (`_set_points`); a drawing motion's put exactly onto
+        its line, or onto its chords with their joints rounded, where that keeps the limits."""
+        s = self.settings
+        stage = self._set_points(motion, solution, waypoints, period, start)
         for path in stroke_paths(motion):  # the closest to the strokes that keeps the limits
             on_path = onto_path(arm, motion, stage.q, path)
             if on_path is stage.q:
@@ -218,7 +237,7 @@ class OptimisedPlanner:
         mask = self._mask(motion, boxes, touchable)
         anchor = self._anchor(motion)
         floor_mask = self._floor_mask(motion, spheres, ctx.attachment, "floor" in touchable)
-        drawing = all(phase.kind == "segment" for phase in motion.phases)
+        drawing = is_drawing(motion)
         limits = paced(arm.limits, s.drawing_pace) if drawing else arm.limits
         h = np.concatenate([np.full(p.intervals, v) for p, v in
                             zip(motion.phases, seed_durations(motion, q_seed, total),
