@@ -562,22 +562,40 @@ def below_stops(plan, arm) -> float:
     return deepest
 
 
-def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path):
-    """Cube 1's level place beside its holder (generated layout 6 of seed 1): the leg's top,
-    high enough for the spheres, left the real finger 4 mm from the holder, and the free
-    phase began there; the spheres grew for three rounds around a place that is relieved
-    like the leg, and the motion fell back at 4.9 mm. With straight legs, as then: leaning
-    ones start that turn lower and get clear in one round."""
+def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path, monkeypatch):
+    """Cube 1's level place beside its holder (generated layout 6 of seed 1), with straight
+    legs: the leg's top, high enough for the spheres, once left the real finger 4 mm from
+    the holder, and the motion fell back at 4.9 mm after three rounds of growing spheres.
+    Where FCL finds a round short of the margin, the spheres grow and the legs rise with them.
+    fatrop's answer clears this one now (it stops at 1e-5), so each motion's first check is
+    made to report 2 mm short: the next round's legs are higher, and clear."""
     path = tmp_path / "stack.toml"
     path.write_text(layout_text("stack", [(0.05, 0.225), (0.125, 0.125), (-0.125, 0.075)],
                                 ["back", "back", "down"], [(-0.025, 0.225)], "low leg", SCENE))
+    from tenaci_opt.planners import optimised
+
+    checked = optimised.OptimisedPlanner._fcl_clearance
+    legs: dict[tuple[int, int], list] = {}
+
+    def first_short(world, solution, ctx, motion, margin):
+        rises = legs.setdefault((motion.start, motion.end), [])
+        rises.append([abs(p.end_pose[2] - p.start_pose[2]) for p in motion.phases
+                      if p.kind in ("retreat", "approach")])
+        clearance, closest = checked(world, solution, ctx, motion, margin)
+        return (margin - 0.002, "made short") if len(rises) == 1 else (clearance, closest)
+
+    monkeypatch.setattr(optimised.OptimisedPlanner, "_fcl_clearance", staticmethod(first_short))
     straight = OptimisedPlanner(replace(OptimiserSettings(), leg_lean=0.0))
     planned = plan_task(path, straight, arm)
-    motions = planned.plan.settings["optimiser"]["motions"]
-    leaving = next(m for m in motions if m["from"] == "cube 1 rotate place"
-                   and m["to"] == "cube 2 rotate grip")
-    assert leaving["status"] == "optimised" and leaving["rounds"] > 1
-    assert leaving["min_clearance_m"] >= 0.005 - 1e-6
+    names = [w.name for w in planned.plan.waypoints]
+    leaving = next(key for key in legs if names[key[0]] == "cube 1 rotate place"
+                   and names[key[1]] == "cube 2 rotate grip")
+    before, after = legs[leaving][:2]
+    assert all(b >= a for a, b in zip(before, after, strict=True)) and after != before
+    report = next(m for m in planned.plan.settings["optimiser"]["motions"]
+                  if m["from"] == "cube 1 rotate place" and m["to"] == "cube 2 rotate grip")
+    assert report["status"] == "optimised" and report["rounds"] == 2
+    assert report["sphere_growth_m"] >= 0.002 and report["min_clearance_m"] >= 0.005 - 1e-6
     assert planned.plan.settings["optimiser"]["fallbacks"] == 0
     assert planned.plan.verification.passed, planned.plan.verification.summary
 

@@ -19,7 +19,7 @@ from ..limits import JointLimits
 from ..plan import Stage
 from .solve import MotionSolution
 
-ROUNDS = 4  # measured: the second round lands within 1e-4 of the shares, on either side
+ROUNDS = 6  # measured: mostly 2 or 3 (the second lands within 1e-3 of the shares, either side)
 
 
 def squeezed(solution: MotionSolution, set_points: Callable[[MotionSolution], Stage],
@@ -36,7 +36,9 @@ def squeezed(solution: MotionSolution, set_points: Callable[[MotionSolution], St
                 best, best_scale = candidate, scale
             if excess > 1.0 - 1e-4:
                 break  # as close to the shares as it gets
-        scale *= excess * (1.0 + 1e-5)  # a hair short of them
+        # a hair short of them; past them, back twice as far (the set-points fall elsewhere
+        # on the path at each factor, and the spline's ringing between them with them)
+        scale *= excess * (1.0 + 1e-5) if excess < 1.0 else excess**2
     return best, best_scale
 
 

@@ -68,7 +68,9 @@ STROKE_MAX_ITERATIONS = 700
 SOLVER_OPTIONS = {"print_time": False}
 IPOPT_OPTIONS = {"print_level": IPOPT_PRINT_LEVEL, "max_iter": MAX_ITERATIONS, "tol": 1e-6,
                  "acceptable_tol": 1e-4, "acceptable_iter": 5, "sb": "yes"}
-FATROP_OPTIONS = {"print_level": 0, "max_iter": MAX_ITERATIONS, "tol": 1e-6}
+# fatrop stops at 1e-5 (its scaled optimality error): against 1e-6, 6% fewer iterations on 100
+# generated layouts (seeds 1 and 2), the same plans to 0.05 ms a layout, none falling back
+FATROP_OPTIONS = {"print_level": 0, "max_iter": MAX_ITERATIONS, "tol": 1e-5}
 Solver = Literal["fatrop", "ipopt"]
 
 
