@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .limits import JointLimits
 from .plan import Stage
 
 
@@ -83,3 +84,16 @@ def dense_positions(stage: Stage, dense_factor: int = 10) -> tuple[np.ndarray, n
     spline = CubicSpline(stage.t, stage.q, axis=0, bc_type="clamped")
     fine = np.linspace(stage.t[0], stage.t[-1], (stage.t.size - 1) * dense_factor + 1)
     return fine, spline(fine)
+
+
+def limit_excess(stage: Stage, limits: JointLimits, shares=(1.0, 1.0, 1.0)) -> float:
+    """The factor on the stage's durations that brings its tightest measure to its share
+    (velocity, acceleration, jerk) of the bound, as the verification judges them (velocity and
+    acceleration on the set-points and the dense resample, jerk on the set-points): a velocity
+    scales as 1 / s, an acceleration as 1 / s^2, a jerk as 1 / s^3. At most 1: within them."""
+    d = stage_derivatives(stage)
+    peaks = np.maximum(d.setpoint_peaks, d.dense_peaks)
+    peaks[2] = d.setpoint_peaks[2]
+    bounds = (limits.velocity, limits.acceleration, limits.jerk)
+    return max(float(np.max(peaks[order] / (np.array(bound) * share))) ** (1 / (order + 1))
+               for order, (bound, share) in enumerate(zip(bounds, shares, strict=True)))

@@ -31,11 +31,12 @@ def sample_times(duration: float, period: float) -> np.ndarray:
 
 def on_grid(start: float, duration: float, period: float) -> np.ndarray:
     """The times in (0, duration), from a stage's start, that fall on the plan's period grid
-    (multiples of `period` from the plan's start, the stage starting `start` s into it)."""
+    (multiples of `period` from the plan's start, the stage starting `start` s into it), but
+    for those within a microsecond of either end (the ends are set-points of their own)."""
     period = positive_float(period, "period")
     first = np.ceil(start / period - 1e-9) * period - start  # the first grid time, >= 0
     times = np.arange(first, duration, period)
-    return times[(times > 1e-9) & (times < duration - 1e-9)]
+    return times[(times > 1e-6) & (times < duration - 1e-6)]
 
 
 def spline(knot_times, knot_values, ends: SplineEnds = "natural") -> CubicSpline:

@@ -137,8 +137,9 @@ def test_optimised_set_points_lie_on_the_plan_s_period_grid(optimised_2a):
 def test_a_solved_motion_is_retimed_up_to_its_limits_as_verified(arm):
     """An unobstructed motion as solved reads below its bounds (the NLP's headroom); one
     factor on its durations brings its tightest measure up to its share, on the same path."""
+    from tenaci_opt.derivatives import limit_excess
     from tenaci_opt.optimise.solve import solve_unobstructed
-    from tenaci_opt.optimise.squeeze import _excess, squeezed
+    from tenaci_opt.optimise.squeeze import squeezed
     from tenaci_opt.plan import Stage
 
     settings = OptimiserSettings()
@@ -150,23 +151,23 @@ def test_a_solved_motion_is_retimed_up_to_its_limits_as_verified(arm):
         return Stage(t=times, q=candidate.sample(times), gripper=0.0)
 
     shares = settings.squeeze_shares
-    assert _excess(set_points(solution), arm.limits, shares) < 0.999
+    assert limit_excess(set_points(solution), arm.limits, shares) < 0.999
     faster, scale = squeezed(solution, set_points, arm.limits, shares)
     assert scale < 0.999 and faster.duration == pytest.approx(scale * solution.duration)
-    assert 1.0 - 1e-3 < _excess(set_points(faster), arm.limits, shares) <= 1.0
+    assert 1.0 - 1e-3 < limit_excess(set_points(faster), arm.limits, shares) <= 1.0
     times = np.linspace(0.0, solution.duration, 50)
     np.testing.assert_allclose(faster.sample(times * scale), solution.sample(times), atol=1e-12)
 
 
 def test_the_plan_s_motions_are_retimed_up_to_their_limits(optimised_2a, arm):
     """In 2a's plan every motion's set-points meet a share of a bound (to 1e-3), none more."""
-    from tenaci_opt.optimise.squeeze import _excess
+    from tenaci_opt.derivatives import limit_excess
 
     shares = OptimiserSettings().squeeze_shares
     report = optimised_2a.plan.settings["optimiser"]["motions"]
     assert all(m["squeeze"] < 1.0 for m in report)
     for stage in optimised_2a.plan.stages:
-        assert 1.0 - 1e-3 < _excess(stage, arm.limits, shares) <= 1.0
+        assert 1.0 - 1e-3 < limit_excess(stage, arm.limits, shares) <= 1.0
 
 
 def test_stops_are_reached_exactly(optimised_2a, arm):

@@ -140,8 +140,7 @@ def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> Kno
         # The interval's cubic lies within the hull of its Bezier control points: the knots
         # (bounded as variables) and these two, so bounding them holds the joint limits
         # everywhere between knots, not only at samples of it
-        inner = ca.horzcat(q + v * h / 3, q + 2 * v * h / 3 + a * h**2 / 6)
-        for control in (inner[:, 0], inner[:, 1]):
+        for control in (q + v * h / 3, q + 2 * v * h / 3 + a * h**2 / 6):
             out.add(control - q_limits[4:], -ca.inf, 0)
             out.add(q_limits[:4] - control, -ca.inf, 0)
         halfway = q + v * h / 2 + a * h**2 / 8 + j * h**3 / 48

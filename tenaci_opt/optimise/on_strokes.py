@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
-from ..derivatives import stage_derivatives
+from ..derivatives import limit_excess
 from ..limits import JointLimits
 from ..plan import Stage
 from ..polylines import nearest_on_segments
@@ -85,8 +85,4 @@ def keeps_limits(stage: Stage, limits: JointLimits, acceleration_share: float = 
     """The stage within the velocity, `acceleration_share` of the acceleration and
     `jerk_share` of the jerk bound, as the verification measures them (velocity and
     acceleration on the set-points and the dense resample, jerk on the set-points)."""
-    d = stage_derivatives(stage)
-    peaks = np.maximum(d.setpoint_peaks, d.dense_peaks)
-    return bool((peaks[0] <= np.array(limits.velocity)).all()
-                and (peaks[1] <= acceleration_share * np.array(limits.acceleration)).all()
-                and (d.setpoint_peaks[2] <= jerk_share * np.array(limits.jerk)).all())
+    return limit_excess(stage, limits, (1.0, acceleration_share, jerk_share)) <= 1.0

@@ -12,9 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
-
-from ..derivatives import stage_derivatives
+from ..derivatives import limit_excess
 from ..limits import JointLimits
 from ..plan import Stage
 from .solve import MotionSolution
@@ -30,7 +28,7 @@ def squeezed(solution: MotionSolution, set_points: Callable[[MotionSolution], St
     best, best_scale, scale = solution, 1.0, 1.0
     for _ in range(ROUNDS):
         candidate = solution.retimed(scale)
-        excess = _excess(set_points(candidate), limits, shares)
+        excess = limit_excess(set_points(candidate), limits, shares)
         if excess <= 1.0:
             if scale < best_scale:
                 best, best_scale = candidate, scale
@@ -41,15 +39,3 @@ def squeezed(solution: MotionSolution, set_points: Callable[[MotionSolution], St
         scale *= excess * (1.0 + 1e-5) if excess < 1.0 else excess**2
     return best, best_scale
 
-
-def _excess(stage: Stage, limits: JointLimits, shares) -> float:
-    """The factor on the stage's durations that brings its tightest measure to its share: a
-    velocity scales as 1 / s, an acceleration as 1 / s^2, a jerk as 1 / s^3. Velocity and
-    acceleration as the verification judges them (set-points and dense resample), jerk on the
-    set-points."""
-    d = stage_derivatives(stage)
-    peaks = np.maximum(d.setpoint_peaks, d.dense_peaks)
-    peaks[2] = d.setpoint_peaks[2]
-    bounds = (limits.velocity, limits.acceleration, limits.jerk)
-    return max(float(np.max(peaks[order] / (np.array(bound) * share))) ** (1 / (order + 1))
-               for order, (bound, share) in enumerate(zip(bounds, shares, strict=True)))

@@ -125,8 +125,6 @@ class OptimisedPlanner:
         stroke)."""
         times = np.concatenate([[0.0], on_grid(start, solution.duration, period),
                                 [solution.duration]])
-        times = times[np.concatenate([[True], np.diff(times) > 1e-6])]
-        times[-1] = solution.duration
         return Stage(t=times, q=solution.sample(times), gripper=waypoints[motion.end].gripper,
                      interpolation="optimised", name=waypoints[motion.end].name,
                      waypoint=motion.end)
