@@ -234,6 +234,22 @@ def test_near_a_stop_a_pair_needs_no_more_clearance_than_the_stop_has():
     assert (pairs.relief[:, 1:] == RELIEVED).all()  # padding slots
 
 
+def test_pairs_are_padded_to_fours_and_a_motion_near_nothing_has_none():
+    from tenaci_opt.optimise.proxies import RELIEVED, Boxes, Spheres, near_pairs
+
+    spheres = Spheres(np.zeros((5, 3)), np.full(5, 0.01), np.zeros(5, bool), np.zeros(5, bool))
+    block = Boxes(np.array([[0.0, 0.0, -0.05]]), np.array([[0.05, 0.05, 0.028]]), np.zeros(1),
+                  ("block",))  # top at z = -0.022
+    points = np.zeros((3, 5, 3))
+    points[..., 2] = np.array([0.0, 0.0, 0.5, 0.5, 0.5])  # two spheres 12 mm above, three far
+    args = dict(reach=0.05, margin=0.0055, anchor=np.full(3, -1))
+    near = near_pairs(spheres, block, points, np.ones((3, 1)), **args)
+    assert list(near.sphere[:2]) == [0, 1] and len(near.sphere) == 4
+    assert (near.relief[:, :2] == 0.0).all() and (near.relief[:, 2:] == RELIEVED).all()
+    points[..., 2] = 0.5
+    assert len(near_pairs(spheres, block, points, np.ones((3, 1)), **args).sphere) == 0
+
+
 @pytest.mark.parametrize("primitive", [
     Primitive.box((-0.0125, -0.0125, -0.01), (0.0125, 0.0125, 0.01)),
     Primitive.cylinder(0.005, 0.0625, translation(0.01, 0.0, 0.02) @ np.array(  # lying in x

@@ -62,14 +62,18 @@ def compiler() -> str | None:
     return f"{assignments} {shlex.quote(ccache)} {shlex.quote(cc)}"
 
 
-def function(name: str, inputs: list, outputs: list) -> ca.Function:
+def function(name: str, inputs: list, outputs: list, variables: int = 1) -> ca.Function:
     """A CasADi function, compiled (with every derivative CasADi later makes of it) if a
-    compiler is at hand. `name` must be a C identifier."""
+    compiler is at hand. `name` must be a C identifier. Only the first `variables` inputs are
+    differentiated: the others are data (the solver's parameters), whose sensitivities its
+    derivatives would otherwise compute and throw away (measured on 8 sphere-box pairs: the
+    Hessian's kernel 6258 instructions instead of 11030, the Jacobian's 2842 instead of 4430)."""
+    differentiable = [i < variables for i in range(len(inputs))]
     command = compiler()
     if command is None:
-        return ca.Function(name, inputs, outputs)
-    options = {"jit": True, "jit_name": name, "jit_temp_suffix": False, "jit_cleanup": False,
-               "compiler": "shell",
+        return ca.Function(name, inputs, outputs, {"is_diff_in": differentiable})
+    options = {"is_diff_in": differentiable, "jit": True, "jit_name": name,
+               "jit_temp_suffix": False, "jit_cleanup": False, "compiler": "shell",
                # the scratch folder goes when this process ends, files and all
                "jit_options": {"flags": FLAGS, "compiler": command, "verbose": False,
                                "cleanup": False}}

@@ -104,10 +104,12 @@ class _Constraints:
         self.add(expr - tol, -ca.inf, 0)
         self.add(-expr - tol, -ca.inf, 0)
 
-    def function(self, name: str, inputs: list, before: list, after: list) -> KnotFunction:
-        """A function of `inputs` returning `before`, the constraints, then `after`."""
+    def function(self, name: str, inputs: list, before: list, after: list,
+                 variables: int = 1) -> KnotFunction:
+        """A function of `inputs` (the first `variables` of them differentiated) returning
+        `before`, the constraints, then `after`."""
         constraints = ca.vertcat(*self.exprs) if self.exprs else ca.SX(0, 1)
-        return KnotFunction(function(name, inputs, [*before, constraints, *after]),
+        return KnotFunction(function(name, inputs, [*before, constraints, *after], variables),
                             np.array(self.lower, float), np.array(self.upper, float))
 
 
@@ -161,10 +163,15 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     start, end, tolerance = anchors[:4], anchors[4:], globals_[7:11]
     out = _Constraints()
     vertical = phase.kind in ("retreat", "approach")
-    pose = held_expr(arm, q, globals_[20:23]) if vertical else tcp_expr(arm, q)
+    def pose_at(joints):
+        return held_expr(arm, joints, globals_[20:23]) if vertical else tcp_expr(arm, joints)
+
+    pose = pose_at(q)
     poses = [pose]
-    if phase.kind == "segment" and not phase.last:
-        poses.append(tcp_expr(arm, halfway))
+    # halfway through the interval too: a pen's leg held within 10 um at its knots strayed
+    # 30 um between them (3-demo-day at pace 0.2), where its tip inks the paper
+    if phase.kind != "free" and not phase.last:
+        poses.append(pose_at(halfway))
     for at in poses:
         _path(out, phase.kind, at, start, end, tolerance, globals_[23])
     if vertical:
@@ -183,7 +190,7 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     if not out.exprs:
         return None
     name = f"path_{phase.kind}{int(phase.first)}{int(phase.last)}"
-    return out.function(name, [q, halfway, anchors, globals_], [], [])
+    return out.function(name, [q, halfway, anchors, globals_], [], [], variables=2)
 
 
 def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> None:

@@ -179,10 +179,11 @@ class Pairs:
 
 
 def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.ndarray,
-               reach: float, margin: float, anchor: np.ndarray, slots_of: int = 8) -> Pairs:
+               reach: float, margin: float, anchor: np.ndarray, slots_of: int = 4) -> Pairs:
     """Pairs whose clearance along the path (sphere centres `points` (knots, spheres, 3)) comes
     within `reach` where the box counts; padded with relieved pairs to a multiple of
-    `slots_of` so that NLP structures repeat.
+    `slots_of` so that NLP structures repeat (none at all where none comes near: the tasks'
+    median motion has 2 near pairs, and every slot costs each iteration a pair's Hessian).
 
     `anchor` (knots,): for a knot near a stop (its vertical leg), the knot of that stop, else
     -1. There a pair needs no more clearance than it has at the stop, which the task fixed
@@ -192,7 +193,7 @@ def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.
     gap = distance - spheres.radii[None, :, None]
     counted = np.where(box_mask[:, None, :] > 0, gap, np.inf)
     sphere, box = np.nonzero(counted.min(axis=0) < reach)
-    slots = max(slots_of, int(np.ceil(max(len(sphere), 1) / slots_of)) * slots_of)
+    slots = int(np.ceil(len(sphere) / slots_of)) * slots_of
     relief = np.full((knots, slots), RELIEVED)
     relief[:, :len(sphere)] = stop_relief(gap[:, sphere, box], margin, anchor)
     relief[:, :len(sphere)][box_mask[:, box] == 0] = RELIEVED

@@ -11,15 +11,21 @@ from ..interpolation import evenly_timed_spline
 from .motions import Motion
 from .transcription import H_MIN, interval_bound
 
+# rad a joint may turn between two samples of a phase's IK path: more is a branch flipping
+# (the TCP passing over the base turns joint 1 by pi in one sample), which the solver spends
+# its first iterations undoing; the straight joint line seeds such a phase instead (measured
+# on the tasks: 5630 -> 5038 iterations, the same plans)
+JUMP = 1.0
+
 
 def _continuous_ik(arm: Arm, poses: np.ndarray, q_from: np.ndarray, q_to: np.ndarray):
     """IK along poses (n, 4), each sample nearest the one before; a straight joint-space line
-    between q_from and q_to where some sample has no valid branch."""
+    between q_from and q_to where some sample has no valid branch, or jumps to another."""
     path = []
     previous = q_from
     for pose in poses:
         choice = arm.ik_nearest(pose, previous)
-        if not bool(choice.valid):
+        if not bool(choice.valid) or np.abs(choice.q - previous).max() > JUMP:
             return np.linspace(q_from, q_to, len(poses))
         path.append(choice.q)
         previous = choice.q
