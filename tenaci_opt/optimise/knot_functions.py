@@ -219,10 +219,12 @@ def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> No
 
 
 # Spheres (or sphere-box pairs) per clearance function: a motion with more calls it once per
-# block, so that one compiled function serves any count. Each call computes the link5 frame
-# again (cheap compiled); passing the frame from one function to another instead made the
-# Hessian 4x slower (the chain between two functions, differentiated twice in MX).
-BLOCK = 8
+# block, so that a few compiled functions serve any count. Each call computes the link5 frame
+# again; passing the frame from one function to another instead made the Hessian 4x slower
+# (the chain between two functions, differentiated twice in MX). Blocks of 16 against 8: each
+# iteration 17% faster (median over the tasks' motions), a new process loads more compiled
+# functions (the stack task's first plan in it 2.6-3.3 s against 2.4-2.7)
+BLOCK = 16
 
 
 @cache
