@@ -8,6 +8,8 @@ jerk limits). Everything runs in this process.
 
 Goals (issue 4): optimised / baseline-scaled <= 0.6 on tasks 2a-2c with clearance >= 5 mm;
 optimised / lower bound <= 1.05; median solve <= 30 ms per motion; the stack task < 3 s.
+The table plans one motion at a time (each solve's own time); the stack task is timed as a user
+runs it (the default: motions solved two at a time) and one at a time.
 
 A third table times unobstructed rest-to-rest motions (random configurations, one free phase)
 against ruckig under identical limits: how close the transcription itself comes to the
@@ -36,14 +38,16 @@ TASKS = Path(__file__).resolve().parents[1] / "tasks"
 STACK_TIMING = """
 import sys, time
 from tenaci_opt import Arm
+from tenaci_opt.optimise.solve import OptimiserSettings
 from tenaci_opt.pipeline import plan_task
+from tenaci_opt.planners.optimised import OptimisedPlanner
 arm = Arm.default()
-started = time.perf_counter()
-plan_task(sys.argv[1], "optimised", arm)
-first = time.perf_counter() - started
-started = time.perf_counter()
-plan_task(sys.argv[1], "optimised", arm)
-print(first, time.perf_counter() - started)
+seconds = []
+for planner in ("optimised", "optimised", OptimisedPlanner(OptimiserSettings(threads=1))):
+    started = time.perf_counter()
+    plan_task(sys.argv[1], planner, arm)
+    seconds.append(time.perf_counter() - started)
+print(*seconds)
 """
 
 
@@ -52,6 +56,9 @@ def stack_timings(stack: Path, cached_runs: int = 3) -> None:
     cache (a machine's first plan: every knot function compiled), then `cached_runs` with it
     filled (any later process; the median and range, this machine being noisy), each then
     planned again in the same process (its NLPs built)."""
+    from tenaci_opt.optimise.solve import OptimiserSettings
+
+    threads = OptimiserSettings().threads
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TENACI_OPT_CACHE": cache}
         runs = []
@@ -59,12 +66,14 @@ def stack_timings(stack: Path, cached_runs: int = 3) -> None:
             out = subprocess.run([sys.executable, "-c", STACK_TIMING, str(stack)], env=env,
                                  capture_output=True, text=True, check=True).stdout
             runs.append([float(v) for v in out.split()])
-    (empty, again_empty), cached = runs[0], np.array(runs[1:])
-    print(f"stack task (2c-demo-day), plan + verify in a new process: {empty:.2f} s with "
-          f"nothing compiled yet (a machine's first plan), {np.median(cached[:, 0]):.2f} s "
-          f"(median of {cached_runs}, {cached[:, 0].min():.2f}-{cached[:, 0].max():.2f}) with "
-          f"the compiled functions cached (goal < 3 s); planned again in the same process: "
-          f"{np.median(cached[:, 1]):.2f} s (and {again_empty:.2f})\n")
+    (empty, again_empty, _), cached = runs[0], np.array(runs[1:])
+    print(f"stack task (2c-demo-day), plan + verify in a new process ({threads} motions solved "
+          f"at once): {empty:.2f} s with nothing compiled yet (a machine's first plan), "
+          f"{np.median(cached[:, 0]):.2f} s (median of {cached_runs}, "
+          f"{cached[:, 0].min():.2f}-{cached[:, 0].max():.2f}) with the compiled functions "
+          f"cached (goal < 3 s); planned again in the same process: "
+          f"{np.median(cached[:, 1]):.2f} s (and {again_empty:.2f}), one motion at a time "
+          f"{np.median(cached[:, 2]):.2f} s\n")
 
 
 def toppra_duration(q: np.ndarray, limits) -> float:
@@ -168,6 +177,12 @@ def main() -> None:
     if stack in paths:
         stack_timings(stack)
 
+    from tenaci_opt.optimise.solve import OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimisedPlanner
+
+    # each solve's time on its own: two at once share the cores' caches and run slower each
+    one_at_a_time = OptimisedPlanner(OptimiserSettings(threads=1))
+
     print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'transit mm':>12}"
           f"{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}{'fallbk':>7}"
           f"{'vs bound med/max':>18}{'jerk cost':>10}")
@@ -175,7 +190,7 @@ def main() -> None:
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
-        optimised = plan_task(path, "optimised", arm)
+        optimised = plan_task(path, one_at_a_time, arm)
         task_seconds = time.perf_counter() - started
         report = optimised.plan.settings["optimiser"]["motions"]
         solves = [m["solve_s"] * 1000 for m in report if "solve_s" in m]

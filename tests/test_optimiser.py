@@ -170,6 +170,23 @@ def test_the_plan_s_motions_are_retimed_up_to_their_limits(optimised_2a, arm):
         assert 1.0 - 1e-3 < limit_excess(stage, arm.limits, shares) <= 1.0
 
 
+def test_motions_solved_two_at_a_time_give_the_plan_solved_one_at_a_time(optimised_2a, arm):
+    from tenaci_opt.errors import InvalidInputError
+
+    alone = plan_task(TASK_2A, OptimisedPlanner(replace(OptimiserSettings(), threads=1)),
+                      arm).plan
+    assert OptimiserSettings().threads == 2  # what optimised_2a was planned with
+    two_at_a_time = optimised_2a.plan
+    for one, two in zip(alone.stages, two_at_a_time.stages, strict=True):
+        np.testing.assert_array_equal(one.t, two.t)
+        np.testing.assert_array_equal(one.q, two.q)
+    counts = [m.get("iterations") for m in alone.settings["optimiser"]["motions"]]
+    assert counts == [m.get("iterations") for m in two_at_a_time.settings["optimiser"]["motions"]]
+    for threads in (0, 1.5, True):
+        with pytest.raises(InvalidInputError, match="optimiser threads"):
+            OptimisedPlanner(replace(OptimiserSettings(), threads=threads))
+
+
 def test_stops_are_reached_exactly(optimised_2a, arm):
     plan = optimised_2a.plan
     for stage in plan.stages:

@@ -11,7 +11,6 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
-from . import compiled
 from .arm_floor import SOLIDS
 from .layout import Layout
 from .leg_point import leg_anchors, leg_point
@@ -89,6 +88,10 @@ class OptimiserSettings:
     # The jerk keeps 1%: ruckig, streaming the plan, meets each cycle's state exactly only
     # with some to spare (with none, on 2a-demo-day it lost the plan by up to 0.96 rad).
     squeeze_shares: tuple[float, float, float] = (0.999, 0.999, 0.99)
+    # motions solved at once, each in a thread of its own: CasADi lets go of Python while a
+    # solver runs, so two threads on two cores take the stack task's solves 1.7x as fast
+    # (measured: 8 motions of 2b-demo-day, 0.80 s one after the other, 0.47 s two at a time)
+    threads: int = 2
 
 
 def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
@@ -232,15 +235,18 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     seconds, iterations = 0.0, []
     for name in _solvers(motion, settings):
         nlp = build_nlp(arm, structure, name)
-        started = time.perf_counter()
         unit = nlp.x_unit
-        with compiled.compiling():  # should the solver compile a derivative only now
+        # not inside `compiled.compiling()`, which one thread at a time may hold: a solver
+        # compiles all it needs when it is built (measured: no compiler run inside a solve,
+        # planning three tasks with nothing compiled before)
+        with nlp.in_use:
+            started = time.perf_counter()
             result = nlp.solver(x0=x0 / unit, p=p, lbx=lbx / unit, ubx=ubx / unit,
                                 lbg=nlp.lbg, ubg=nlp.ubg)
-        seconds += time.perf_counter() - started
-        x = np.array(result["x"]).ravel() * unit
-        status, success = _outcome(nlp, result, x, lbx, ubx)
-        iterations.append((name, int(nlp.solver.stats().get("iter_count", 0))))
+            seconds += time.perf_counter() - started
+            x = np.array(result["x"]).ravel() * unit
+            status, success = _outcome(nlp, result, x, lbx, ubx)
+            iterations.append((name, int(nlp.solver.stats().get("iter_count", 0))))
         if success:
             break
         # IPOPT goes on from where fatrop stopped: measured on 50 generated layouts (seed 1),

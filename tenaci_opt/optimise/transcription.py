@@ -21,7 +21,8 @@ IPOPT solves the same NLP when asked, or when fatrop fails.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Literal
 
@@ -116,6 +117,8 @@ class MotionNLP:
     lbg: np.ndarray
     ubg: np.ndarray
     max_iterations: int
+    # one solve at a time: the solver's statistics (status, iterations) are its last call's
+    in_use: threading.Lock = field(default_factory=threading.Lock)
 
 
 def _units(layout: Layout) -> np.ndarray:
@@ -126,8 +129,18 @@ def _units(layout: Layout) -> np.ndarray:
     return unit
 
 
+# one thread builds at a time: two building at once could compile the same knot function
+# twice, the second writing over the library the first has loaded
+_BUILDING = threading.Lock()
+
+
 @lru_cache(maxsize=64)
 def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> MotionNLP:
+    with _BUILDING:
+        return _build_nlp(arm, structure, solver)
+
+
+def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
     n_knots, n_int, n_phase = structure.knots, structure.intervals, len(structure.phases)
     S, P = structure.spheres, structure.pairs
     layout = Layout(n_int)

@@ -5,6 +5,7 @@ stages of that motion (marked in the plan) when it cannot be made to work."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from functools import partial
 
@@ -62,6 +63,9 @@ class OptimisedPlanner:
 
     def __init__(self, settings: OptimiserSettings | None = None):
         self.settings = settings or OptimiserSettings()
+        threads = self.settings.threads
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise InvalidInputError(f"optimiser threads {threads!r}: a whole number, 1 or more")
         self.default_period = self.settings.sample_period
         self.default_margin = self.settings.margin
 
@@ -82,8 +86,9 @@ class OptimisedPlanner:
         motions = [self._fit_legs(arm, m, q, ctx)
                    for m, (q, _), ctx in zip(motions, seeds, contexts, strict=True)]
         seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
+        outcomes = self._solved(arm, problem, motions, seeds, contexts)
         stages, report = [], []
-        for motion, (q_seed, total), ctx in zip(motions, seeds, contexts, strict=True):
+        for motion, (q_seed, _), outcome in zip(motions, seeds, outcomes, strict=True):
             if motion.dwell:
                 duration = max(waypoints[motion.end].time, problem.period)
                 t = sample_times(duration, problem.period)
@@ -93,7 +98,6 @@ class OptimisedPlanner:
                                     waypoint=motion.end))
                 report.append(self._entry(waypoints, motion, "dwell", duration=duration))
                 continue
-            outcome = self._optimise(arm, problem, motion, q_seed, total, ctx)
             solution, entry = outcome
             report.append(entry)
             if solution is None:
@@ -116,6 +120,23 @@ class OptimisedPlanner:
         return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
 
     # -- pieces -------------------------------------------------------------------------
+
+    def _solved(self, arm, problem: PlanningProblem, motions: list[Motion], seeds,
+                contexts) -> list:
+        """Each motion's (solution or None, report entry), None for a dwell: `threads` motions
+        solved at once, as each stands alone (its stops fixed, its world its context); the
+        stages are put together in order afterwards."""
+        def solve(item):
+            motion, (q_seed, total), ctx = item
+            if motion.dwell:
+                return None
+            return self._optimise(arm, problem, motion, q_seed, total, ctx)
+
+        items = list(zip(motions, seeds, contexts, strict=True))
+        if self.settings.threads == 1:
+            return [solve(item) for item in items]
+        with ThreadPoolExecutor(max_workers=self.settings.threads) as pool:
+            return list(pool.map(solve, items))
 
     @staticmethod
     def _set_points(motion: Motion, solution: MotionSolution, waypoints, period: float,
