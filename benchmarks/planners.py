@@ -149,7 +149,7 @@ def solver_table(arm, paths) -> None:
     for path in paths:
         runs = {}
         for solver in ("fatrop", "ipopt"):
-            planner = OptimisedPlanner(OptimiserSettings(solver=solver))
+            planner = OptimisedPlanner(OptimiserSettings(solver=solver, threads=1))
             plan_task(path, planner, arm)  # every NLP built
             planned = plan_task(path, planner, arm)
             report = planned.plan.settings["optimiser"]["motions"]
