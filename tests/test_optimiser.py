@@ -267,6 +267,21 @@ def test_pairs_are_padded_to_fours_and_a_motion_near_nothing_has_none():
     assert len(near_pairs(spheres, block, points, np.ones((3, 1)), **args).sphere) == 0
 
 
+def test_only_spheres_that_come_near_the_floor_get_its_constraint():
+    from tenaci_opt.optimise.proxies import RELIEVED
+    from tenaci_opt.optimise.solve import floor_rows
+
+    relief = np.full((4, 9), RELIEVED)
+    relief[2, 3] = 0.0  # sphere 3 counts at one knot
+    relief[:, 7] = 0.001  # sphere 7 everywhere, let off a millimetre
+    rows, counted = floor_rows(relief)
+    assert counted == 2 and list(rows[:2]) == [3, 7] and len(rows) == 4
+    assert not set(rows[2:]) & {3, 7}  # padded with spheres that hold nothing anyway
+    assert floor_rows(np.full((4, 9), RELIEVED))[0].size == 0
+    rows, counted = floor_rows(np.zeros((4, 3)))  # more slots than spheres: repeats
+    assert counted == 3 and len(rows) == 4 and set(rows) == {0, 1, 2}
+
+
 @pytest.mark.parametrize("primitive", [
     Primitive.box((-0.0125, -0.0125, -0.01), (0.0125, 0.0125, 0.01)),
     Primitive.cylinder(0.005, 0.0625, translation(0.01, 0.0, 0.02) @ np.array(  # lying in x

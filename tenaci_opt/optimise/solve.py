@@ -62,6 +62,7 @@ class OptimiserSettings:
     rounds: int = 3  # solve, check with FCL, grow the spheres, solve again
     box_reach: float = 0.08  # boxes farther than this from the seed's spheres are left out
     pair_reach: float = 0.03  # sphere-box pairs that stay farther apart get no constraint
+    floor_reach: float = 0.05  # spheres that stay higher above the floor get no constraint
     sample_period: float = 0.01  # s between set-points: the executor's period (ROBOTIS: 10 ms)
     # Drawing strokes as if in slow motion by this factor: velocity x k, acceleration x k^2,
     # jerk x k^3 (the same paths, slower); `drawing_tradeoff` lowers it until the servos,
@@ -173,9 +174,21 @@ def _longest_interval(kind: str, settings: OptimiserSettings) -> float:
     return interval_bound(kind) / (settings.drawing_pace if kind == "segment" else 1.0)
 
 
-def structure_of(motion: Motion, spheres: Spheres, pairs: Pairs) -> Structure:
+def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs) -> Structure:
     return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
-                     len(spheres.radii), len(pairs.sphere))
+                     len(floor_rows), len(pairs.sphere))
+
+
+def floor_rows(floor_relief: np.ndarray, slots_of: int = 4) -> tuple[np.ndarray, int]:
+    """The spheres that get a floor constraint, and how many of them count: those not relieved
+    at every knot (`RELIEVED` throughout: kept far above the floor, or free to touch it) come
+    first, then others (or the same again) up to a multiple of `slots_of` so that NLP
+    structures repeat; those hold nothing (relieved). The tasks' motions carry 15 spheres on
+    average, of which 4 come within 5 cm of the floor along their seeds."""
+    live = (floor_relief < RELIEVED).any(axis=0)
+    order = np.concatenate([np.flatnonzero(live), np.flatnonzero(~live)])
+    counted = int(live.sum())
+    return np.resize(order, int(np.ceil(counted / slots_of)) * slots_of), counted
 
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
@@ -183,7 +196,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_relief: np.ndarray,
                  link_relief: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
-    structure = structure_of(motion, spheres, pairs)
+    rows, counted = floor_rows(floor_relief)
+    row_relief = floor_relief[:, rows]
+    row_relief[:, counted:] = RELIEVED
+    structure = structure_of(motion, rows, pairs)
     layout = Layout(structure.intervals)
     n_knots, n_int = structure.knots, structure.intervals
     # Inside the limits by the inset, unless a stop itself is closer to them (the reference's
@@ -221,10 +237,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     point = leg_point(spheres)
     anchors = leg_anchors(arm, motion, q_start, q_end, point)
     p = np.concatenate([
-        anchors.ravel(order), spheres.centres.T.ravel(order), spheres.radii,
+        anchors.ravel(order), spheres.centres[rows].T.ravel(order), spheres.radii[rows],
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
         boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
-        boxes.yaws[pairs.box], pairs.relief.T.ravel(order), floor_relief.T.ravel(order),
+        boxes.yaws[pairs.box], pairs.relief.T.ravel(order), row_relief.T.ravel(order),
         link_relief.T.ravel(order), [settings.margin + settings.cushion],
         [v_max.min(), a_max.min(), j_max.min()], v_max,
         [_leg_tolerance(spheres, settings), settings.tolerance_xy, settings.tolerance_pitch,

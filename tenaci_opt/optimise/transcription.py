@@ -80,7 +80,7 @@ class Structure:
     """What fixes the NLP's shape."""
 
     phases: tuple[tuple[str, int], ...]  # (kind, intervals)
-    spheres: int
+    spheres: int  # spheres with a floor constraint (`solve.floor_rows`)
     pairs: int  # sphere-box pairs with a clearance constraint (the near ones)
 
     @property
