@@ -81,7 +81,16 @@ def cmd_plan(args) -> int:
     from .plan_io import save_plan
 
     arm = _load_arm(args.robot)
-    planned = plan_task(args.task, args.planner, arm, period=args.period, margin=args.margin)
+    planner = args.planner
+    if args.threads is not None:
+        if planner != "optimised":
+            raise InvalidInputError(f"--threads {args.threads}: only the optimised planner "
+                                    f"solves motions at once (--planner {planner})")
+        from .optimise.solve import OptimiserSettings
+        from .planners.optimised import OptimisedPlanner
+
+        planner = OptimisedPlanner(OptimiserSettings(threads=args.threads))
+    planned = plan_task(args.task, planner, arm, period=args.period, margin=args.margin)
     path = save_plan(planned.plan, args.out)
     print(_summary(planned.plan, str(args.task)))
     print(f"wrote {path}")
@@ -310,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--period", type=_positive, default=None,
                       help="set-point period in s (default: the planner's; 0.05 s, the "
                            "reference's, for the baselines, 0.01 s for optimised)")
+    plan.add_argument("--threads", type=_whole, default=None,
+                      help="optimised planner: motions solved at once (default 2)")
     plan.add_argument("--margin", type=_non_negative, default=None,
                       help="clearance (m) below which verification fails in transit "
                            "(default: the planner's; 0 for the baselines, 0.005 for optimised)")
@@ -425,6 +436,17 @@ def _positive(text: str) -> float:
 
 def _non_negative(text: str) -> float:
     return _number(text, allow_zero=True)
+
+
+def _whole(text: str) -> int:
+    """A whole number, 1 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be 1 or more")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:

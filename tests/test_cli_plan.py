@@ -127,6 +127,20 @@ def test_bad_numbers_on_the_command_line(capsys):
     assert info.value.code == 2 and "must be a number above 0" in capsys.readouterr().err
 
 
+def test_plan_solves_as_many_motions_at_once_as_asked(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    code, stdout, _ = run(capsys, "plan", TASK_2A, "--planner", "optimised", "--threads", "1",
+                          "--out", str(out))
+    assert code == 0 and "verdict: PASSED" in stdout
+    assert json.loads(out.read_text())["planner"] == "optimised"
+    code, _, err = run(capsys, "plan", TASK_2A, "--threads", "1", "--out", str(out))
+    assert code == 2 and "only the optimised planner" in err and "--planner baseline" in err
+    for bad in ("0", "1.5"):
+        with pytest.raises(SystemExit) as info:
+            main(["plan", TASK_2A, "--planner", "optimised", "--threads", bad])
+        assert info.value.code == 2 and "--threads" in capsys.readouterr().err
+
+
 def test_show_compares_two_plans(tmp_path, capsys):
     first, second = tmp_path / "a.json", tmp_path / "b.json"
     run(capsys, "plan", TASK_2A, "--out", str(first))
