@@ -42,7 +42,7 @@ def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobR
     try:
         kind = load_task(task_path).kind
         arm = Arm.from_toml(robot) if robot else Arm.default()
-        plan = plan_task(task_path, planner, arm).plan
+        plan = plan_task(task_path, _one_core(planner), arm).plan
         plan_json = json.dumps(plan_to_dict(plan), indent=1, allow_nan=False) + "\n"
         clearance = plan.verification.details.get("clearance", {}).get("min_clearance", {})
         row = Row(name, kind, planner, "ok" if plan.verification.passed else "verify-failed",
@@ -67,3 +67,14 @@ def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobR
 def _failed(name, kind, planner, status, exc, started, where: str = "") -> Row:
     return Row(name, kind, planner, status, plan_seconds=round(time.perf_counter() - started, 3),
                error=f"{type(exc).__name__}: {exc}{where}")
+
+
+def _one_core(planner: str):
+    """The planner a batch job runs: the optimised one solving one motion at a time, as the
+    batch already runs a job per core (the plans are the same either way)."""
+    if planner != "optimised":
+        return planner
+    from ..optimise.solve import OptimiserSettings
+    from ..planners.optimised import OptimisedPlanner
+
+    return OptimisedPlanner(OptimiserSettings(threads=1))
