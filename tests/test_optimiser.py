@@ -268,18 +268,21 @@ def test_pairs_are_padded_to_fours_and_a_motion_near_nothing_has_none():
 
 
 def test_only_spheres_that_come_near_the_floor_get_its_constraint():
-    from tenaci_opt.optimise.proxies import RELIEVED
-    from tenaci_opt.optimise.solve import floor_rows
+    from tenaci_opt.optimise.proxies import RELIEVED, Spheres, floor_relief, floor_rows
 
-    relief = np.full((4, 9), RELIEVED)
-    relief[2, 3] = 0.0  # sphere 3 counts at one knot
-    relief[:, 7] = 0.001  # sphere 7 everywhere, let off a millimetre
-    rows, counted = floor_rows(relief)
-    assert counted == 2 and list(rows[:2]) == [3, 7] and len(rows) == 4
-    assert not set(rows[2:]) & {3, 7}  # padded with spheres that hold nothing anyway
-    assert floor_rows(np.full((4, 9), RELIEVED))[0].size == 0
-    rows, counted = floor_rows(np.zeros((4, 3)))  # more slots than spheres: repeats
-    assert counted == 3 and len(rows) == 4 and set(rows) == {0, 1, 2}
+    spheres = Spheres(np.zeros((3, 3)), np.full(3, 0.01), np.zeros(3, bool), np.zeros(3, bool))
+    points = np.zeros((4, 3, 3))
+    points[..., 2] = [0.03, 0.2, 0.2]  # sphere 0 5 mm short of the 5 cm reach, the others far
+    points[2, 1, 2] = 0.05  # sphere 1 within it at one knot
+    args = (spheres, points, np.ones((4, 3)), 0.0055, np.full(4, -1))
+    relief = floor_relief(*args, reach=0.05)
+    assert (relief[:, :2] == 0.0).all() and (relief[:, 2] == RELIEVED).all()
+    assert (floor_relief(*args) == 0.0).all()  # no reach given: every sphere holds
+    rows, row_relief = floor_rows(relief)
+    assert list(rows) == [0, 1, 2, 0] and (row_relief[:, :2] == 0.0).all()
+    assert (row_relief[:, 2:] == RELIEVED).all()  # padding holds nothing, a repeat neither
+    none, none_relief = floor_rows(np.full((4, 3), RELIEVED))
+    assert none.size == 0 and none_relief.shape == (4, 0)
 
 
 @pytest.mark.parametrize("primitive", [

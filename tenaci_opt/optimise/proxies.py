@@ -193,7 +193,7 @@ def near_pairs(spheres: Spheres, boxes: Boxes, points: np.ndarray, box_mask: np.
     gap = distance - spheres.radii[None, :, None]
     counted = np.where(box_mask[:, None, :] > 0, gap, np.inf)
     sphere, box = np.nonzero(counted.min(axis=0) < reach)
-    slots = int(np.ceil(len(sphere) / slots_of)) * slots_of
+    slots = _slots(len(sphere), slots_of)
     relief = np.full((knots, slots), RELIEVED)
     relief[:, :len(sphere)] = stop_relief(gap[:, sphere, box], margin, anchor)
     relief[:, :len(sphere)][box_mask[:, box] == 0] = RELIEVED
@@ -212,11 +212,14 @@ def stop_relief(gap: np.ndarray, margin: float, anchor: np.ndarray) -> np.ndarra
 
 
 def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, margin: float,
-                 anchor: np.ndarray) -> np.ndarray:
+                 anchor: np.ndarray, reach: float = np.inf) -> np.ndarray:
     """(knots, spheres) m of the floor margin each sphere is let off at each knot: `RELIEVED`
     where the mask (1: must clear the floor) frees it, and near a stop what the stop lacks (a
-    straight grip 29 mm above the board leaves the joint-4 sphere less than the margin)."""
-    relief = stop_relief(points[..., 2] - spheres.radii[None], margin, anchor)
+    straight grip 29 mm above the board leaves the joint-4 sphere less than the margin); and
+    `RELIEVED` throughout for a sphere that stays `reach` above the floor wherever it counts
+    (the tasks' motions carry 15 spheres on average, 4 of them within 5 cm of the floor)."""
+    heights = points[..., 2] - spheres.radii[None]
+    relief = stop_relief(heights, margin, anchor)
     # a pen's tip leaves the paper on a short straight leg and reaches the margin above it
     # over the transfer's first knots (and comes down the same way): a pen plotter's lift
     near_stop = np.flatnonzero(anchor >= 0)
@@ -225,4 +228,23 @@ def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, m
         away = np.abs(knots[:, None] - near_stop[None]).min(axis=1)
         ramp = margin * np.clip(1.0 - away / PEN_TIP_RAMP, 0.0, 1.0)
         relief[:, spheres.pen_tip] = np.maximum(relief[:, spheres.pen_tip], ramp[:, None])
-    return np.where(floor_mask > 0, relief, RELIEVED)
+    relief = np.where(floor_mask > 0, relief, RELIEVED)
+    relief[:, ((heights >= reach) | (relief >= RELIEVED)).all(axis=0)] = RELIEVED
+    return relief
+
+
+def floor_rows(floor_relief: np.ndarray, slots_of: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """The spheres that get a floor constraint and their reliefs (knots, rows): those not
+    relieved at every knot come first, then others (or the same again) up to a multiple of
+    `slots_of` so that NLP structures repeat, relieved."""
+    live = (floor_relief < RELIEVED).any(axis=0)
+    order = np.concatenate([np.flatnonzero(live), np.flatnonzero(~live)])
+    rows = np.resize(order, _slots(int(live.sum()), slots_of))
+    relief = floor_relief[:, rows]
+    relief[:, int(live.sum()):] = RELIEVED
+    return rows, relief
+
+
+def _slots(count: int, slots_of: int) -> int:
+    """`count` rounded up to a multiple of `slots_of` (0 stays 0)."""
+    return int(np.ceil(count / slots_of)) * slots_of

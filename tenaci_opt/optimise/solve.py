@@ -15,7 +15,15 @@ from .arm_floor import SOLIDS
 from .layout import Layout
 from .leg_point import leg_anchors, leg_point
 from .motions import Motion, Phase
-from .proxies import RELIEVED, Boxes, Pairs, Spheres, gripper_spheres, near_pairs
+from .proxies import (
+    RELIEVED,
+    Boxes,
+    Pairs,
+    Spheres,
+    floor_rows,
+    gripper_spheres,
+    near_pairs,
+)
 from .seed import seed_derivatives
 from .transcription import (
     H_MIN,
@@ -179,26 +187,12 @@ def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs) -> Struct
                      len(floor_rows), len(pairs.sphere))
 
 
-def floor_rows(floor_relief: np.ndarray, slots_of: int = 4) -> tuple[np.ndarray, int]:
-    """The spheres that get a floor constraint, and how many of them count: those not relieved
-    at every knot (`RELIEVED` throughout: kept far above the floor, or free to touch it) come
-    first, then others (or the same again) up to a multiple of `slots_of` so that NLP
-    structures repeat; those hold nothing (relieved). The tasks' motions carry 15 spheres on
-    average, of which 4 come within 5 cm of the floor along their seeds."""
-    live = (floor_relief < RELIEVED).any(axis=0)
-    order = np.concatenate([np.flatnonzero(live), np.flatnonzero(~live)])
-    counted = int(live.sum())
-    return np.resize(order, int(np.ceil(counted / slots_of)) * slots_of), counted
-
-
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
                  spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_relief: np.ndarray,
                  link_relief: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
-    rows, counted = floor_rows(floor_relief)
-    row_relief = floor_relief[:, rows]
-    row_relief[:, counted:] = RELIEVED
+    rows, row_relief = floor_rows(floor_relief)
     structure = structure_of(motion, rows, pairs)
     layout = Layout(structure.intervals)
     n_knots, n_int = structure.knots, structure.intervals

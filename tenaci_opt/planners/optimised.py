@@ -26,7 +26,6 @@ from ..optimise.motions import (
 from ..optimise.on_strokes import keeps_limits, onto_path, stroke_paths
 from ..optimise.proxies import (
     PEN_TIP_RADIUS,
-    RELIEVED,
     Boxes,
     floor_relief,
     gripper_spheres,
@@ -283,11 +282,9 @@ class OptimisedPlanner:
             points = sphere_points(path)
             pairs = near_pairs(sphere_set, boxes, points, box_mask, s.pair_reach,
                                s.margin + s.cushion, anchor)
-            relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor)
-            # a sphere that stays `floor_reach` above the floor wherever it counts gets no
-            # floor constraint (a later round measures along the path it solved)
-            heights = points[..., 2] - sphere_set.radii[None]
-            relief[:, ((heights >= s.floor_reach) | (relief >= RELIEVED)).all(axis=0)] = RELIEVED
+            # (a later round measures the floor's reach along the path it solved)
+            relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor,
+                                  s.floor_reach)
             links = stop_relief(link_floor_heights(arm, path) - SMOOTHING_ERROR,
                                 s.margin + s.cushion, anchor)
             return effort.add(solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed,
