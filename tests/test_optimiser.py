@@ -285,6 +285,73 @@ def test_only_spheres_that_come_near_the_floor_get_its_constraint():
     assert none.size == 0 and none_relief.shape == (4, 0)
 
 
+def test_only_the_links_solids_that_come_near_the_floor_get_its_constraint():
+    from tenaci_opt.optimise.proxies import RELIEVED, floor_rows, solid_relief
+
+    heights = np.full((5, 10), 0.2)
+    heights[:, 3] = 0.03  # solid 3 within the 5 cm reach throughout
+    heights[2, 7] = 0.049  # solid 7 at one knot
+    anchor = np.array([0, 0, -1, -1, 4])  # the first two knots near the first stop
+    heights[0, 3] = 0.002  # the stop leaves solid 3 short of the margin there
+    relief = solid_relief(heights, 0.0055, anchor, reach=0.05)
+    assert (relief[:, [0, 1, 2, 4, 5, 6, 8, 9]] == RELIEVED).all()
+    np.testing.assert_allclose(relief[:, 3], [0.0035, 0.0035, 0.0, 0.0, 0.0])
+    assert (relief[:, 7] == 0.0).all()
+    rows, row_relief = floor_rows(relief)
+    assert list(rows[:2]) == [3, 7] and len(rows) == 4
+    assert (row_relief[:, 2:] == RELIEVED).all()
+    assert (solid_relief(heights, 0.0055, anchor) < RELIEVED).all()  # no reach: all of them
+
+
+def test_knots_far_enough_inside_the_limits_keep_the_cubics_between_them_inside():
+    """Where `needs_limits_between_knots` says no (knots h^2 a_max / 8 inside the limits),
+    every cubic within the acceleration bound stays inside between its knots; nearer, some
+    would leave (what the control points' rows then hold)."""
+    from tenaci_opt.optimise.solve import needs_limits_between_knots
+
+    rng = np.random.default_rng(7)
+    lower, upper, a_max = np.full(4, -1.0), np.full(4, 1.0), np.full(4, 30.0)
+    tau = np.linspace(0.0, 1.0, 101)[:, None]
+    trusted = escaped = 0
+    for _ in range(2000):
+        h = rng.uniform(0.02, 0.08)
+        q0, v0 = rng.uniform(0.9, 1.0, 4), rng.uniform(-2.0, 2.0, 4)
+        a0, a1 = rng.uniform(-30, 30, 4), rng.uniform(-30, 30, 4)
+        j = (a1 - a0) / h  # constant jerk from one knot's acceleration to the next's
+        t = tau * h
+        cubic = q0 + v0 * t + a0 * t**2 / 2 + j * t**3 / 6
+        if np.abs(cubic[-1]).max() > 1.0:
+            continue  # the next knot itself out: its bounds as a variable forbid it
+        inside = np.abs(cubic).max() <= 1.0
+        if not needs_limits_between_knots(cubic[[0, -1]], np.array([h]), lower, upper, a_max):
+            trusted += 1
+            assert inside
+        escaped += not inside
+    assert trusted > 100 and escaped > 0
+
+
+def test_a_solution_that_comes_near_a_limit_is_solved_again_with_the_limits_between_knots(
+        arm, monkeypatch):
+    """A motion seeded away from the joint limits solves without their rows between the
+    knots; when its answer comes near them it is solved again with them, from there."""
+    from tenaci_opt.optimise import solve
+
+    real, calls = solve.needs_limits_between_knots, []
+
+    def seed_far_from_the_limits(*args):
+        calls.append(real(*args))
+        return len(calls) > 1 and calls[-1]
+
+    monkeypatch.setattr(solve, "needs_limits_between_knots", seed_far_from_the_limits)
+    near_limit = np.array(arm.limits.upper) - [0.0015, 1.0, 1.0, 1.0]
+    q_start = near_limit - [0.8, 0.0, 0.0, 0.0]
+    solution = solve.solve_unobstructed(arm, q_start, near_limit, 16)
+    assert calls == [True, True]  # near the limit from the start, and the answer too
+    assert solution.success and len(solution.iterations) == 2  # solved twice
+    q = solution.sample(np.linspace(0.0, solution.duration, 2001))
+    assert (q <= np.array(arm.limits.upper) - POSITION_INSET + 1e-9).all()
+
+
 @pytest.mark.parametrize("primitive", [
     Primitive.box((-0.0125, -0.0125, -0.01), (0.0125, 0.0125, 0.01)),
     Primitive.cylinder(0.005, 0.0625, translation(0.01, 0.0, 0.02) @ np.array(  # lying in x

@@ -114,10 +114,13 @@ class _Constraints:
 
 
 @cache
-def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> KnotFunction:
+def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool,
+                      limited: bool = True) -> KnotFunction:
     """(z, globals) -> (the next state in solver units, constraints, q halfway through the
     interval, cost); z is the knot's state, and its interval's control if one follows (else
-    the next state and q halfway are empty and the cost is 0)."""
+    the next state and q halfway are empty and the cost is 0). `limited`: the joint limits
+    are held between the knots too (`solve.needs_limits_between_knots` says where the knots'
+    own bounds hold them already)."""
     size = STATE + (CONTROL if interval else 0)
     z = ca.SX.sym("z", size)
     globals_ = ca.SX.sym("globals", GLOBALS)
@@ -142,7 +145,8 @@ def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> Kno
         # The interval's cubic lies within the hull of its Bezier control points: the knots
         # (bounded as variables) and these two, so bounding them holds the joint limits
         # everywhere between knots, not only at samples of it
-        for control in (q + v * h / 3, q + 2 * v * h / 3 + a * h**2 / 6):
+        controls = (q + v * h / 3, q + 2 * v * h / 3 + a * h**2 / 6) if limited else ()
+        for control in controls:
             out.add(control - q_limits[4:], -ca.inf, 0)
             out.add(q_limits[:4] - control, -ca.inf, 0)
         halfway = q + v * h / 2 + a * h**2 / 8 + j * h**3 / 48
@@ -150,7 +154,8 @@ def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool) -> Kno
         cost = h + weight * ca.sumsqr(j) * h / jerk_max**2
     if phase_ends:
         velocity_with_bulge(s_prev)  # the interval before ends here, in its phase
-    name = "dynamics_" + "".join(str(int(f)) for f in (interval, same_phase, phase_ends))
+    name = "dynamics_" + "".join(str(int(f)) for f in (interval, same_phase, phase_ends,
+                                                        limited))
     return out.function(name, [z, globals_], [after], [halfway, cost])
 
 
@@ -228,12 +233,15 @@ BLOCK = 16
 
 
 @cache
-def links_function(arm: Arm) -> ca.Function:
-    """(q, the links' floor reliefs (solids,), margin) -> each of the upper arm's and
-    forearm's solids' height above the floor, less the margin (must be >= 0)."""
-    q, relief, margin = ca.SX.sym("q", 4), ca.SX.sym("relief", len(SOLIDS)), ca.SX.sym("margin")
-    return function("links", [q, relief, margin],
-                    [link_floor_heights_symbolic(arm, q) - margin + relief])
+def links_function(arm: Arm, count: int) -> ca.Function:
+    """(q, which solids (count, solids): a row of the identity each, their floor reliefs
+    (count,), margin) -> the chosen solids' heights above the floor (of the upper arm's and
+    forearm's, `arm_floor.SOLIDS`), less the margin (must be >= 0). Only the solids that come
+    near the floor get a row (`proxies.solid_relief`): the solver's work grows with its rows."""
+    q, chosen = ca.SX.sym("q", 4), ca.SX.sym("chosen", count, len(SOLIDS))
+    relief, margin = ca.SX.sym("relief", count), ca.SX.sym("margin")
+    heights = ca.mtimes(chosen, link_floor_heights_symbolic(arm, q))
+    return function(f"links{count}", [q, chosen, relief, margin], [heights - margin + relief])
 
 
 @cache

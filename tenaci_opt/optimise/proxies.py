@@ -233,6 +233,17 @@ def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, m
     return relief
 
 
+def solid_relief(heights: np.ndarray, margin: float, anchor: np.ndarray,
+                 reach: float = np.inf) -> np.ndarray:
+    """(knots, solids) m of the floor margin the links' solids are let off at each knot, given
+    their heights along the path (knots, solids): near a stop what the stop lacks, and
+    `RELIEVED` throughout for a solid that stays `reach` above the floor (the tasks' motions
+    bring 1 of the 10 within 5 cm of it, on average)."""
+    relief = stop_relief(heights, margin, anchor)
+    relief[:, (heights >= reach).all(axis=0)] = RELIEVED
+    return relief
+
+
 def floor_rows(floor_relief: np.ndarray, slots_of: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """The spheres that get a floor constraint and their reliefs (knots, rows): those not
     relieved at every knot come first, then others (or the same again) up to a multiple of

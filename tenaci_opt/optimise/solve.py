@@ -182,9 +182,23 @@ def _longest_interval(kind: str, settings: OptimiserSettings) -> float:
     return interval_bound(kind) / (settings.drawing_pace if kind == "segment" else 1.0)
 
 
-def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs) -> Structure:
+def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs,
+                 solid_rows: np.ndarray, limited: bool) -> Structure:
     return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
-                     len(floor_rows), len(pairs.sphere))
+                     len(floor_rows), len(pairs.sphere), len(solid_rows), limited)
+
+
+def needs_limits_between_knots(q: np.ndarray, h: np.ndarray, lower: np.ndarray,
+                               upper: np.ndarray, a_max: np.ndarray) -> bool:
+    """Whether a joint path (knots (n, 4), intervals h (n - 1,)) comes so near its limits that
+    bounding the knots alone could let a cubic between them out. A cubic strays from the chord
+    between its knots by at most h^2 / 8 times its largest |acceleration| (a_max: the
+    acceleration is linear between its bounded knot values), and the chord stays between the
+    knots: so knots that far inside the limits keep the whole interval inside."""
+    bulge = (h[:, None] ** 2 / 8) * a_max[None]
+    low = np.minimum(q[:-1], q[1:]) - bulge
+    high = np.maximum(q[:-1], q[1:]) + bulge
+    return bool((low < lower).any() or (high > upper).any())
 
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
@@ -193,9 +207,9 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  link_relief: np.ndarray,
                  settings: OptimiserSettings, warm: np.ndarray | None = None) -> MotionSolution:
     rows, row_relief = floor_rows(floor_relief)
-    structure = structure_of(motion, rows, pairs)
-    layout = Layout(structure.intervals)
-    n_knots, n_int = structure.knots, structure.intervals
+    solid_rows, solid_row_relief = floor_rows(link_relief)
+    layout = Layout(motion.intervals)
+    n_knots, n_int = layout.knots, layout.intervals
     # Inside the limits by the inset, unless a stop itself is closer to them (the reference's
     # orientation search leaves stops right at a limit).
     ends = np.stack([q_start, q_end])
@@ -235,15 +249,43 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         spheres.centres[pairs.sphere].T.ravel(order), spheres.radii[pairs.sphere],
         boxes.centres[pairs.box].T.ravel(order), boxes.halves[pairs.box].T.ravel(order),
         boxes.yaws[pairs.box], pairs.relief.T.ravel(order), row_relief.T.ravel(order),
-        link_relief.T.ravel(order), [settings.margin + settings.cushion],
+        np.eye(len(SOLIDS))[solid_rows].ravel(order), solid_row_relief.T.ravel(order),
+        [settings.margin + settings.cushion],
         [v_max.min(), a_max.min(), j_max.min()], v_max,
         [_leg_tolerance(spheres, settings), settings.tolerance_xy, settings.tolerance_pitch,
          settings.vertical_pitch],
         [settings.smoothness],
         lower, upper, point,
         [_leg_lean(spheres, settings)]])
+
+    def between_knots(x: np.ndarray) -> bool:
+        Q, _, _, _, h = layout.unpack(x)
+        return needs_limits_between_knots(Q.T, h, lower, upper, a_max)
+
+    # The joint limits between the knots cost the solver 16 rows a knot: only for a motion
+    # that comes near them, from its start, or once its answer does
+    limited = between_knots(x0)
     seconds, iterations = 0.0, []
-    for name in _solvers(motion, settings):
+    while True:
+        structure = structure_of(motion, rows, pairs, solid_rows, limited)
+        x, name, status, success, spent = _solve(arm, structure, x0, p, lbx, ubx,
+                                                 _solvers(motion, settings), iterations)
+        seconds += spent
+        if limited or not success or not between_knots(x):
+            break
+        limited, x0 = True, np.clip(x, lbx, ubx)  # again, from there, with the limits' rows
+    Q, V, A, J, h = layout.unpack(x)
+    return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name,
+                          tuple(iterations))
+
+
+def _solve(arm: Arm, structure: Structure, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray,
+           ubx: np.ndarray, solvers: tuple[Solver, ...], iterations: list):
+    """The NLP of `structure` from x0 (physical), each solver in turn until one succeeds:
+    (x, the last solver's name, its status, success, seconds solving); each solver's
+    iteration count is appended to `iterations`."""
+    seconds = 0.0
+    for name in solvers:
         nlp = build_nlp(arm, structure, name)
         unit = nlp.x_unit
         # not inside `compiled.compiling()`, which one thread at a time may hold: a solver
@@ -264,9 +306,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         # from there and 214 from the seed, to the same durations
         if np.all(np.isfinite(x)):
             x0 = np.clip(x, lbx, ubx)
-    Q, V, A, J, h = layout.unpack(x)
-    return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name,
-                          tuple(iterations))
+    return x, name, status, success, seconds
 
 
 def _leg_lean(spheres: Spheres, settings: OptimiserSettings) -> float:

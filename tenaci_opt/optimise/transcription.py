@@ -80,8 +80,10 @@ class Structure:
     """What fixes the NLP's shape."""
 
     phases: tuple[tuple[str, int], ...]  # (kind, intervals)
-    spheres: int  # spheres with a floor constraint (`solve.floor_rows`)
+    spheres: int  # spheres with a floor constraint (`proxies.floor_rows`)
     pairs: int  # sphere-box pairs with a clearance constraint (the near ones)
+    solids: int = 0  # the links' solids with a floor constraint (the ones near the floor)
+    limited: bool = True  # joint limits held between the knots, not only at them
 
     @property
     def intervals(self) -> int:
@@ -142,7 +144,7 @@ def build_nlp(arm: Arm, structure: Structure, solver: Solver = "fatrop") -> Moti
 
 def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
     n_knots, n_int, n_phase = structure.knots, structure.intervals, len(structure.phases)
-    S, P = structure.spheres, structure.pairs
+    S, P, L = structure.spheres, structure.pairs, structure.solids
     layout = Layout(n_int)
     x = ca.MX.sym("x", layout.size)  # in the solver's units
 
@@ -159,15 +161,17 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
     # pair is let off, of the floor margin a sphere is, and the same for the links
     relief = ca.MX.sym("relief", P, n_knots)
     floor_relief = ca.MX.sym("floor_relief", S, n_knots)
-    link_relief = ca.MX.sym("link_relief", len(SOLIDS), n_knots)
+    # the links' solids with a floor constraint: a row of the identity each, and their reliefs
+    chosen = ca.MX.sym("chosen", L, len(SOLIDS))
+    link_relief = ca.MX.sym("link_relief", L, n_knots)
     margin = ca.MX.sym("margin")
     globals_ = ca.MX.sym("globals", GLOBALS)  # see `knot_functions.GLOBALS`
     p = ca.vertcat(ca.vec(anchors), ca.vec(centres), radii, ca.vec(pair_centre), pair_radius,
                    ca.vec(box_c), ca.vec(box_h), box_yaw, ca.vec(relief), ca.vec(floor_relief),
-                   ca.vec(link_relief), margin, globals_)
+                   ca.vec(chosen), ca.vec(link_relief), margin, globals_)
     # the clearance functions, and their knot-independent arguments, block by block (MX
     # makes a node of every slice: taken once, not at every knot)
-    links = links_function(arm)
+    links = links_function(arm, L) if L else None
     sphere_blocks = [(block, (spheres_function(arm, block.stop - block.start),
                               centres[:, block], radii[block])) for block in _blocks(S)]
     pair_blocks = [(block, (pairs_function(arm, block.stop - block.start), pair_centre[:, block],
@@ -185,7 +189,8 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
         start = STRIDE * k
         z = x[start:start + STATE + (CONTROL if role.interval else 0)]
         q = z[:4]
-        dynamics = dynamics_function(role.interval, role.same_phase, role.phase_ends)
+        dynamics = dynamics_function(role.interval, role.same_phase, role.phase_ends,
+                                     structure.limited)
         after, constraints, halfway, knot_cost = dynamics.function(z, globals_)
         if role.interval:
             # the dynamics first (fatrop's stage order): the next state enters with the identity
@@ -199,9 +204,10 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
             if path is not None:
                 constraints = path.function(q, halfway, anchors[:, index], globals_)
                 add(constraints, path.lbg, path.ubg)
-        # the upper arm's and forearm's solids, every sphere to the floor, and the near
-        # sphere-box pairs to their boxes
-        add(links(q, link_relief[:, k], margin), 0.0, np.inf)
+        # the upper arm's and forearm's solids and the spheres near the floor to the floor,
+        # and the near sphere-box pairs to their boxes
+        if links is not None:
+            add(links(q, chosen, link_relief[:, k], margin), 0.0, np.inf)
         for block, (spheres, *sphere_data) in sphere_blocks:
             add(spheres(q, *sphere_data, floor_relief[block, k], margin), 0.0, np.inf)
         for block, (pairs, *pair_data) in pair_blocks:

@@ -32,8 +32,8 @@ from ..optimise.proxies import (
     near_boxes,
     near_pairs,
     scene_boxes,
+    solid_relief,
     sphere_centres,
-    stop_relief,
 )
 from ..optimise.seed import seed_derivatives, seed_durations, seed_path, within_limits
 from ..optimise.solve import (
@@ -285,8 +285,8 @@ class OptimisedPlanner:
             # (a later round measures the floor's reach along the path it solved)
             relief = floor_relief(sphere_set, points, floor, s.margin + s.cushion, anchor,
                                   s.floor_reach)
-            links = stop_relief(link_floor_heights(arm, path) - SMOOTHING_ERROR,
-                                s.margin + s.cushion, anchor)
+            links = solid_relief(link_floor_heights(arm, path) - SMOOTHING_ERROR,
+                                 s.margin + s.cushion, anchor, s.floor_reach)
             return effort.add(solve_motion(arm, limits, motion, q_seed[0], q_seed[-1], q_seed,
                                            h, v, a, j, sphere_set, boxes, pairs, relief, links,
                                            s, start))
