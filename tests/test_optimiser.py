@@ -304,52 +304,65 @@ def test_only_the_links_solids_that_come_near_the_floor_get_its_constraint():
 
 
 def test_knots_far_enough_inside_the_limits_keep_the_cubics_between_them_inside():
-    """Where `needs_limits_between_knots` says no (knots h^2 a_max / 8 inside the limits),
-    every cubic within the acceleration bound stays inside between its knots; nearer, some
-    would leave (what the control points' rows then hold)."""
-    from tenaci_opt.optimise.solve import needs_limits_between_knots
+    """Where `near_limits` says no (knots h^2 a_max / 8 inside the limits), every cubic within
+    the acceleration bound stays inside between its knots; nearer, some leave. And
+    `cubics_leave_limits` finds exactly those that leave (against a dense sampling)."""
+    from tenaci_opt.optimise.between_knots import cubics_leave_limits, near_limits
 
     rng = np.random.default_rng(7)
-    lower, upper, a_max = np.full(4, -1.0), np.full(4, 1.0), np.full(4, 30.0)
-    tau = np.linspace(0.0, 1.0, 101)[:, None]
+    lower, upper, a_max = np.full(1, -1.0), np.full(1, 1.0), np.full(1, 30.0)  # one joint
+    tau = np.linspace(0.0, 1.0, 4001)[:, None]
     trusted = escaped = 0
-    for _ in range(2000):
+    for _ in range(4000):
         h = rng.uniform(0.02, 0.08)
-        q0, v0 = rng.uniform(0.9, 1.0, 4), rng.uniform(-2.0, 2.0, 4)
-        a0, a1 = rng.uniform(-30, 30, 4), rng.uniform(-30, 30, 4)
+        q0, v0 = rng.uniform(0.95, 1.0, 1), rng.uniform(-0.5, 1.5, 1)
+        a0, a1 = rng.uniform(-30, 10, 1), rng.uniform(-30, 30, 1)
         j = (a1 - a0) / h  # constant jerk from one knot's acceleration to the next's
         t = tau * h
         cubic = q0 + v0 * t + a0 * t**2 / 2 + j * t**3 / 6
         if np.abs(cubic[-1]).max() > 1.0:
             continue  # the next knot itself out: its bounds as a variable forbid it
         inside = np.abs(cubic).max() <= 1.0
-        if not needs_limits_between_knots(cubic[[0, -1]], np.array([h]), lower, upper, a_max):
+        q1, v1 = cubic[-1], v0 + a0 * h + j * h**2 / 2
+        states = [np.stack([q0, q1]), np.stack([v0, v1]), np.stack([a0, a1])]
+        leaves = cubics_leave_limits(*states, j[None], np.array([h]), lower, upper)
+        if abs(np.abs(cubic).max() - 1.0) > 1e-6:  # (a peak at the limit itself: either way)
+            assert leaves == (not inside)
+        if not near_limits(cubic[[0, -1]], np.array([h]), lower, upper, a_max):
             trusted += 1
             assert inside
         escaped += not inside
-    assert trusted > 100 and escaped > 0
+    assert trusted > 1000 and escaped > 30
 
 
-def test_a_solution_that_comes_near_a_limit_is_solved_again_with_the_limits_between_knots(
+def test_a_solution_that_leaves_the_limits_between_knots_is_solved_again_with_them(
         arm, monkeypatch):
     """A motion seeded away from the joint limits solves without their rows between the
-    knots; when its answer comes near them it is solved again with them, from there."""
+    knots; if its answer leaves the limits between two knots, it is solved again with them,
+    from there."""
     from tenaci_opt.optimise import solve
 
-    real, calls = solve.needs_limits_between_knots, []
+    real, checks, built = solve.cubics_leave_limits, [], []
+    real_build = solve.build_nlp
 
-    def seed_far_from_the_limits(*args):
-        calls.append(real(*args))
-        return len(calls) > 1 and calls[-1]
+    def leaves_once(*args):  # as if the first answer had left them
+        checks.append(real(*args))
+        return len(checks) == 1
 
-    monkeypatch.setattr(solve, "needs_limits_between_knots", seed_far_from_the_limits)
-    near_limit = np.array(arm.limits.upper) - [0.0015, 1.0, 1.0, 1.0]
-    q_start = near_limit - [0.8, 0.0, 0.0, 0.0]
-    solution = solve.solve_unobstructed(arm, q_start, near_limit, 16)
-    assert calls == [True, True]  # near the limit from the start, and the answer too
-    assert solution.success and len(solution.iterations) == 2  # solved twice
-    q = solution.sample(np.linspace(0.0, solution.duration, 2001))
-    assert (q <= np.array(arm.limits.upper) - POSITION_INSET + 1e-9).all()
+    def build(arm, structure, name):
+        built.append(structure.limited)
+        return real_build(arm, structure, name)
+
+    monkeypatch.setattr(solve, "cubics_leave_limits", leaves_once)
+    monkeypatch.setattr(solve, "build_nlp", build)
+    q_start = np.array([-0.6, -0.3, 0.4, 0.9])
+    solution = solve.solve_unobstructed(arm, q_start, q_start + 0.5, 16)
+    assert built == [False, True] and checks == [False]  # far from them, then with them
+    assert solution.success and len(solution.iterations) == 2
+    monkeypatch.undo()
+    once = solve.solve_unobstructed(arm, q_start, q_start + 0.5, 16)
+    assert len(once.iterations) == 1  # (left alone: solved once)
+    assert solution.duration == pytest.approx(once.duration, abs=1e-5)
 
 
 @pytest.mark.parametrize("primitive", [

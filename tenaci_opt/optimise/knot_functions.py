@@ -119,8 +119,7 @@ def dynamics_function(interval: bool, same_phase: bool, phase_ends: bool,
     """(z, globals) -> (the next state in solver units, constraints, q halfway through the
     interval, cost); z is the knot's state, and its interval's control if one follows (else
     the next state and q halfway are empty and the cost is 0). `limited`: the joint limits
-    are held between the knots too (`solve.needs_limits_between_knots` says where the knots'
-    own bounds hold them already)."""
+    are held between the knots too (`between_knots` says where a motion needs them)."""
     size = STATE + (CONTROL if interval else 0)
     z = ca.SX.sym("z", size)
     globals_ = ca.SX.sym("globals", GLOBALS)

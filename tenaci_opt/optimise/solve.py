@@ -12,6 +12,7 @@ from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
 from .arm_floor import SOLIDS
+from .between_knots import cubics_leave_limits, near_limits
 from .layout import Layout
 from .leg_point import leg_anchors, leg_point
 from .motions import Motion, Phase
@@ -188,19 +189,6 @@ def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs,
                      len(floor_rows), len(pairs.sphere), len(solid_rows), limited)
 
 
-def needs_limits_between_knots(q: np.ndarray, h: np.ndarray, lower: np.ndarray,
-                               upper: np.ndarray, a_max: np.ndarray) -> bool:
-    """Whether a joint path (knots (n, 4), intervals h (n - 1,)) comes so near its limits that
-    bounding the knots alone could let a cubic between them out. A cubic strays from the chord
-    between its knots by at most h^2 / 8 times its largest |acceleration| (a_max: the
-    acceleration is linear between its bounded knot values), and the chord stays between the
-    knots: so knots that far inside the limits keep the whole interval inside."""
-    bulge = (h[:, None] ** 2 / 8) * a_max[None]
-    low = np.minimum(q[:-1], q[1:]) - bulge
-    high = np.maximum(q[:-1], q[1:]) + bulge
-    return bool((low < lower).any() or (high > upper).any())
-
-
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
                  seed_q: np.ndarray, seed_h: np.ndarray, seed_v, seed_a, seed_j,
                  spheres: Spheres, boxes: Boxes, pairs: Pairs, floor_relief: np.ndarray,
@@ -258,23 +246,21 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
         lower, upper, point,
         [_leg_lean(spheres, settings)]])
 
-    def between_knots(x: np.ndarray) -> bool:
-        Q, _, _, _, h = layout.unpack(x)
-        return needs_limits_between_knots(Q.T, h, lower, upper, a_max)
-
-    # The joint limits between the knots cost the solver 16 rows a knot: only for a motion
-    # that comes near them, from its start, or once its answer does
-    limited = between_knots(x0)
+    # the joint limits between the knots only for a motion that starts near them, or whose
+    # answer leaves them (`between_knots`)
+    Q, _, _, _, h = layout.unpack(x0)
+    limited = near_limits(Q.T, h, lower, upper, a_max)
     seconds, iterations = 0.0, []
     while True:
         structure = structure_of(motion, rows, pairs, solid_rows, limited)
         x, name, status, success, spent = _solve(arm, structure, x0, p, lbx, ubx,
                                                  _solvers(motion, settings), iterations)
         seconds += spent
-        if limited or not success or not between_knots(x):
+        Q, V, A, J, h = layout.unpack(x)
+        if limited or not success or not cubics_leave_limits(Q.T, V.T, A.T, J.T, h, lower,
+                                                             upper):
             break
         limited, x0 = True, np.clip(x, lbx, ubx)  # again, from there, with the limits' rows
-    Q, V, A, J, h = layout.unpack(x)
     return MotionSolution(success, status, Q.T, V.T, A.T, J.T, h, seconds, x, name,
                           tuple(iterations))
 
