@@ -217,7 +217,7 @@ def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, m
     where the mask (1: must clear the floor) frees it, and near a stop what the stop lacks (a
     straight grip 29 mm above the board leaves the joint-4 sphere less than the margin); and
     `RELIEVED` throughout for a sphere that stays `reach` above the floor wherever it counts
-    (the tasks' motions carry 15 spheres on average, 4 of them within 5 cm of the floor)."""
+    (the tasks' motions carry 15 spheres on average, 3.3 of them within 3 cm of the floor)."""
     heights = points[..., 2] - spheres.radii[None]
     relief = stop_relief(heights, margin, anchor)
     # a pen's tip leaves the paper on a short straight leg and reaches the margin above it
@@ -238,7 +238,7 @@ def solid_relief(heights: np.ndarray, margin: float, anchor: np.ndarray,
     """(knots, solids) m of the floor margin the links' solids are let off at each knot, given
     their heights along the path (knots, solids): near a stop what the stop lacks, and
     `RELIEVED` throughout for a solid that stays `reach` above the floor (the tasks' motions
-    bring 1 of the 10 within 5 cm of it, on average)."""
+    bring 0.4 of the 10 within 3 cm of it, on average)."""
     relief = stop_relief(heights, margin, anchor)
     relief[:, (heights >= reach).all(axis=0)] = RELIEVED
     return relief
