@@ -469,6 +469,44 @@ def test_legs_of_a_motion_move_with_their_heights(planned):
     np.testing.assert_array_equal(free.end_pose, approach.start_pose)
 
 
+def test_a_pen_s_paths_are_held_halfway_between_knots_and_a_gripper_s_legs_are_not(
+        arm, monkeypatch):
+    """The halfway rows hold a pen's tip on its strokes and legs between the knots (where it
+    inks the paper); a gripper's legs, with a tolerance and a lean far inside their site, go
+    without them."""
+    import casadi as ca
+
+    from tenaci_opt.optimise import solve
+    from tenaci_opt.optimise.knot_functions import PhaseAtKnot, path_function
+
+    for kind in ("approach", "segment"):
+        held, free = (path_function(arm, PhaseAtKnot(kind, False, False, halfway))
+                      for halfway in (True, False))
+        q, halfway = ca.MX.sym("q", 4), ca.MX.sym("halfway", 4)
+        rest = [ca.DM.ones(8), ca.DM.ones(GLOBALS)]
+        for path, depends in ((held, True), (free, False)):
+            rows = path.function(q, halfway, *rest)
+            assert ca.depends_on(rows, halfway) == depends
+        assert held.lbg.size > free.lbg.size
+    built = []
+    real_build = solve.build_nlp
+
+    def build(arm, structure, name):
+        built.append(structure)
+        return real_build(arm, structure, name)
+
+    monkeypatch.setattr(solve, "build_nlp", build)
+    plan_task(REPO / "tasks" / "3-demo-day.toml", OptimisedPlanner(OptimiserSettings(threads=1)),
+              arm)
+    strokes = [s for s in built if any(kind == "segment" for kind, _ in s.phases)]
+    assert strokes and all(s.halfway for s in strokes)
+    pen_legs = [s for s in built if s.halfway and s not in strokes]  # between two strokes
+    assert pen_legs and all(kind != "segment" for s in pen_legs for kind, _ in s.phases)
+    built.clear()
+    plan_task(TASK_2A, OptimisedPlanner(OptimiserSettings(threads=1)), arm)
+    assert built and not any(s.halfway for s in built)
+
+
 def test_a_cubic_whose_control_points_keep_the_limits_keeps_them_throughout():
     """The dynamics function bounds each interval's two inner Bezier control points: any
     interval that passes (random knot states and jerks) stays within the limits at every

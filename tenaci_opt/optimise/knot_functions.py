@@ -49,6 +49,9 @@ class PhaseAtKnot:
     kind: str  # "free", "retreat", "approach" or "segment"
     first: bool  # the knot is the phase's first
     last: bool  # ... or its last
+    # the path held halfway to the next knot too: where a pen is carried (its tip inks the
+    # paper on its strokes and on the last and first half millimetre of its legs)
+    halfway: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,9 +175,11 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
 
     pose = pose_at(q)
     poses = [pose]
-    # halfway through the interval too: a pen's leg held within 10 um at its knots strayed
-    # 30 um between them (3-demo-day at pace 0.2), where its tip inks the paper
-    if phase.kind != "free" and not phase.last:
+    # halfway through the interval too, with a pen: its leg held within 10 um at its knots
+    # strayed 30 um between them (3-demo-day at pace 0.2), where its tip inks the paper. A
+    # gripper's legs go without (their tolerance and lean leave the site's 3 mm far from
+    # tight, and the rows took a fifth of the tasks' solve time: measured)
+    if phase.halfway and phase.kind != "free" and not phase.last:
         poses.append(pose_at(halfway))
     for at in poses:
         _path(out, phase.kind, at, start, end, tolerance, globals_[23])
@@ -193,7 +198,7 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
         out.add(pose[2] - start[2], 0, ca.inf)
     if not out.exprs:
         return None
-    name = f"path_{phase.kind}{int(phase.first)}{int(phase.last)}"
+    name = f"path_{phase.kind}{int(phase.first)}{int(phase.last)}{int(phase.halfway)}"
     return out.function(name, [q, halfway, anchors, globals_], [], [], variables=2)
 
 

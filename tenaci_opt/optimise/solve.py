@@ -189,9 +189,9 @@ def _longest_interval(kind: str, settings: OptimiserSettings) -> float:
 
 
 def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs,
-                 solid_rows: np.ndarray, limited: bool) -> Structure:
+                 solid_rows: np.ndarray, limited: bool, pen: bool) -> Structure:
     return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
-                     len(floor_rows), len(pairs.sphere), len(solid_rows), limited)
+                     len(floor_rows), len(pairs.sphere), len(solid_rows), limited, pen)
 
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
@@ -257,7 +257,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     limited = near_limits(Q.T, h, lower, upper, a_max)
     seconds, iterations = 0.0, []
     while True:
-        structure = structure_of(motion, rows, pairs, solid_rows, limited)
+        structure = structure_of(motion, rows, pairs, solid_rows, limited,
+                                 bool(spheres.pen_tip.any()))
         x, name, status, success, spent = _solve(arm, structure, x0, p, lbx, ubx,
                                                  _solvers(motion, settings), iterations)
         seconds += spent

@@ -84,6 +84,7 @@ class Structure:
     pairs: int  # sphere-box pairs with a clearance constraint (the near ones)
     solids: int = 0  # the links' solids with a floor constraint (the ones near the floor)
     limited: bool = True  # joint limits held between the knots, not only at them
+    halfway: bool = True  # paths held halfway between knots too (`PhaseAtKnot.halfway`)
 
     @property
     def intervals(self) -> int:
@@ -242,5 +243,5 @@ def knot_role(structure: Structure, k: int) -> KnotRole:
     phase_ends = k > 0 and (k == n_int or phase_of_interval[k] != phase_of_interval[k - 1])
     indices = tuple(i for i in range(len(structure.phases)) if starts[i] <= k <= starts[i + 1])
     phases = tuple(PhaseAtKnot(structure.phases[i][0], bool(k == starts[i]),
-                               bool(k == starts[i + 1])) for i in indices)
+                               bool(k == starts[i + 1]), structure.halfway) for i in indices)
     return KnotRole(interval, bool(same_phase), bool(phase_ends), phases, indices)
