@@ -228,9 +228,7 @@ def floor_relief(spheres: Spheres, points: np.ndarray, floor_mask: np.ndarray, m
         away = np.abs(knots[:, None] - near_stop[None]).min(axis=1)
         ramp = margin * np.clip(1.0 - away / PEN_TIP_RAMP, 0.0, 1.0)
         relief[:, spheres.pen_tip] = np.maximum(relief[:, spheres.pen_tip], ramp[:, None])
-    relief = np.where(floor_mask > 0, relief, RELIEVED)
-    relief[:, ((heights >= reach) | (relief >= RELIEVED)).all(axis=0)] = RELIEVED
-    return relief
+    return _beyond_reach(np.where(floor_mask > 0, relief, RELIEVED), heights, reach)
 
 
 def solid_relief(heights: np.ndarray, margin: float, anchor: np.ndarray,
@@ -239,15 +237,20 @@ def solid_relief(heights: np.ndarray, margin: float, anchor: np.ndarray,
     their heights along the path (knots, solids): near a stop what the stop lacks, and
     `RELIEVED` throughout for a solid that stays `reach` above the floor (the tasks' motions
     bring 0.4 of the 10 within 3 cm of it, on average)."""
-    relief = stop_relief(heights, margin, anchor)
-    relief[:, (heights >= reach).all(axis=0)] = RELIEVED
+    return _beyond_reach(stop_relief(heights, margin, anchor), heights, reach)
+
+
+def _beyond_reach(relief: np.ndarray, heights: np.ndarray, reach: float) -> np.ndarray:
+    """The reliefs, with `RELIEVED` throughout for a column (a sphere, a solid) that stays
+    `reach` above the floor wherever it is not relieved already."""
+    relief[:, ((heights >= reach) | (relief >= RELIEVED)).all(axis=0)] = RELIEVED
     return relief
 
 
 def floor_rows(floor_relief: np.ndarray, slots_of: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """The spheres that get a floor constraint and their reliefs (knots, rows): those not
-    relieved at every knot come first, then others (or the same again) up to a multiple of
-    `slots_of` so that NLP structures repeat, relieved."""
+    """The spheres (or the links' solids) that get a floor constraint and their reliefs
+    (knots, rows): those not relieved at every knot come first, then others (or the same
+    again) up to a multiple of `slots_of` so that NLP structures repeat, relieved."""
     live = (floor_relief < RELIEVED).any(axis=0)
     order = np.concatenate([np.flatnonzero(live), np.flatnonzero(~live)])
     rows = np.resize(order, _slots(int(live.sum()), slots_of))

@@ -255,10 +255,10 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     # answer leaves them (`between_knots`)
     Q, _, _, _, h = layout.unpack(x0)
     limited = near_limits(Q.T, h, lower, upper, a_max)
+    pen = bool(spheres.pen_tip.any())
     seconds, iterations = 0.0, []
     while True:
-        structure = structure_of(motion, rows, pairs, solid_rows, limited,
-                                 bool(spheres.pen_tip.any()))
+        structure = structure_of(motion, rows, pairs, solid_rows, limited, pen)
         x, name, status, success, spent = _solve(arm, structure, x0, p, lbx, ubx,
                                                  _solvers(motion, settings), iterations)
         seconds += spent

@@ -82,9 +82,9 @@ class Structure:
     phases: tuple[tuple[str, int], ...]  # (kind, intervals)
     spheres: int  # spheres with a floor constraint (`proxies.floor_rows`)
     pairs: int  # sphere-box pairs with a clearance constraint (the near ones)
-    solids: int = 0  # the links' solids with a floor constraint (the ones near the floor)
-    limited: bool = True  # joint limits held between the knots, not only at them
-    halfway: bool = True  # paths held halfway between knots too (`PhaseAtKnot.halfway`)
+    solids: int  # the links' solids with a floor constraint (the ones near the floor)
+    limited: bool  # joint limits held between the knots, not only at them
+    halfway: bool  # paths held halfway between knots too (`PhaseAtKnot.halfway`)
 
     @property
     def intervals(self) -> int:
