@@ -13,6 +13,8 @@ from .planners.base import Planner
 from .program.task_file import load_task
 from .program.tasks import Program, build_program, task_scene
 from .scene import Scene
+from .task_planner.search import TaskInfeasibleError, choose_stops
+from .task_planner.waypoints import stops_waypoints
 from .verify import verify_plan
 
 
@@ -26,19 +28,30 @@ class PlannedTask:
 def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
               period: float | None = None, margin: float | None = None) -> PlannedTask:
     """Plan a task file with the named planner (or this planner) and verify the result (the
-    set-point period and the clearance margin default to the planner's)."""
+    set-point period and the clearance margin default to the planner's). A planner that
+    `searches_stops` gets the cube tasks' stops from the task planner instead of the
+    reference's program."""
     planner_impl = get_planner(planner) if isinstance(planner, str) else planner
     period = planner_impl.default_period if period is None else period
     margin = planner_impl.default_margin if margin is None else margin
     task = load_task(task_path)
     program = build_program(task, arm)
     scene = task_scene(task)
-    problem = PlanningProblem(arm, program.waypoints, period,
-                              settings={"task": str(task.path.resolve()),
-                                        "scene": str(task.scene_path), "robot": arm.name,
-                                        "servo_offsets": list(arm.servos.offsets),
-                                        "margin_m": margin},
-                              scene=scene)
+    settings = {"task": str(task.path.resolve()), "scene": str(task.scene_path),
+                "robot": arm.name, "servo_offsets": list(arm.servos.offsets), "margin_m": margin}
+    waypoints, stops = program.waypoints, None
+    if getattr(planner_impl, "searches_stops", False):
+        try:
+            stops = choose_stops(task, arm, scene)
+        except TaskInfeasibleError as exc:
+            # the search's candidate families do not cover every layout yet: the reference's
+            # stops go to the planner, which turns those in contact, and the plan says why
+            settings["task_planner"] = {"refused": str(exc)}
+    if stops is not None:
+        waypoints = stops_waypoints(arm, stops, task.avoidance_bounce)
+        settings["task_planner"] = stops.to_dict()
+    problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
+                              stops_searched=stops is not None)
     plan = planner_impl.plan(problem)
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
     return PlannedTask(program, plan, scene)

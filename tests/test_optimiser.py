@@ -24,6 +24,7 @@ from tenaci_opt.optimise.transcription import POSITION_INSET
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners import PlanningProblem
 from tenaci_opt.planners.optimised import OptimisedPlanner
+from tenaci_opt.program.task_file import load_task
 from tenaci_opt.program.tasks import build_program, task_scene
 from tenaci_opt.robot_geometry import body_frames
 from tenaci_opt.shapes import Primitive, translation
@@ -553,15 +554,19 @@ def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
     assert max(q[2] for q in ends) > arm.limits.upper[2] - POSITION_INSET  # within the inset
 
 
-def test_a_stop_in_contact_is_turned_about_its_tcp(planned):
-    """2b's third rotation places the cube straight next to the base, where the task's pose
-    folds link4 onto the base: no path can reach that stop without contact, so the optimiser
-    turns the gripper about the TCP (the cube lands on the same spot) until it clears."""
-    result = planned(REPO / "tasks" / "2b-demo-day.toml", "optimised")
-    plan, program = result.plan, result.program
+def test_a_stop_in_contact_is_turned_about_its_tcp(arm):
+    """Given the reference program's stops (as drawing and breakfast tasks still are), 2b's
+    third rotation places the cube straight next to the base, where the task's pose folds
+    link4 onto the base: no path can reach that stop without contact, so the optimiser turns
+    the gripper about the TCP (the cube lands on the same spot) until it clears."""
+    t = load_task(REPO / "tasks" / "2b-demo-day.toml")
+    program = build_program(t, arm)
+    planner = OptimisedPlanner()
+    problem = PlanningProblem(arm, program.waypoints, planner.default_period,
+                              scene=task_scene(t))
+    plan = planner.plan(problem)
     report = plan.settings["optimiser"]
     assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
-    assert plan.verification.passed, plan.verification.summary
     turned = {t["waypoint"]: t for t in report["stops_turned"]}
     assert turned and all("base" in t["reference_contact"] for t in turned.values())
     for i, (before, after) in enumerate(zip(program.waypoints, plan.waypoints, strict=True)):
@@ -662,14 +667,15 @@ def test_ipopt_goes_on_from_where_fatrop_stopped(arm, monkeypatch):
 
 
 def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
-    """move-with-goal-faces rotates both cubes in place 0.11 m from joint 1: placed straight,
-    the task's pose puts link3's servo block 6 mm into the board. The optimiser turns those
-    stops and keeps the upper arm and forearm (their own solids, in the NLP) clear of the
-    board on the way; the plan verifies clean."""
+    """move-with-goal-faces rotates both cubes near joint 1, where the reference's straight
+    place puts link3's servo block 6 mm into the board. The task planner's stops are clear,
+    and the optimiser keeps the upper arm and forearm (their own solids, in the NLP) clear
+    of the board on the way; the plan verifies clean."""
     result = planned(REPO / "tasks" / "move-with-goal-faces.toml", "optimised")
     report = result.plan.settings["optimiser"]
     assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
-    assert any("link3 with floor" in t["reference_contact"] for t in report["stops_turned"])
+    assert report["stops_turned"] == []
+    assert result.plan.settings["task_planner"]["transfers"]
     v = result.plan.verification
     assert v.passed, v.summary
     assert v.details["min_clearance_in_transit_m"] >= 0.005 - 1e-9

@@ -23,6 +23,7 @@ class PlanningProblem:
     period: float = 0.05
     settings: dict[str, Any] = field(default_factory=dict)
     scene: Scene | None = None  # the task's scene at its start (planners that avoid things)
+    stops_searched: bool = False  # the stops come from the task planner, checked clear
 
 
 class Planner(Protocol):

@@ -60,6 +60,7 @@ STOP_PASSES = 3  # rounds of turning stops in contact
 @register("optimised")
 class OptimisedPlanner:
     name = "optimised"
+    searches_stops = True  # cube tasks' stops come from the task planner
 
     def __init__(self, settings: OptimiserSettings | None = None):
         self.settings = settings or OptimiserSettings()
@@ -73,7 +74,9 @@ class OptimisedPlanner:
         if problem.scene is None:
             raise InvalidInputError("the optimised planner needs the task's scene")
         arm, s = problem.arm, self.settings
-        waypoints, moved = self._clear_stops(problem)
+        # the reference program's stops (drawing, breakfast) are turned clear where they touch
+        waypoints, moved = ((list(problem.waypoints), []) if problem.stops_searched
+                            else self._clear_stops(problem))
         problem = replace(problem, waypoints=tuple(waypoints))
         # what `baseline-scaled` itself would do, at its own period (a finer one changes the
         # reference's splines, and their scaled times)

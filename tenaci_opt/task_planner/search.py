@@ -1,0 +1,315 @@
+"""The world-aware task planner: a cube task's intent (which cube, from where, to where, with
+which red face where) turned into grasps and releases searched against the world as it is at
+each step.
+
+For each cube it takes the fewest rotations (every shortest sequence is tried), each at the
+cube's own site or, where that is blocked, at a free site on the board; for a stack, the
+cubes' order. Every transfer's clear candidates (`candidates`) are then ranked together by
+ruckig's rest-to-rest times from stop to stop, and the fastest chain is taken; the
+reference's own stop is one candidate where the program has the same structure, kept when it
+is clear, puts the cube where the task says, and is no slower. A task that nothing can do is
+refused with its nearest miss.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arm import HOME_POSE, Arm
+from ..errors import TenaciError
+from ..program.faces import FACE_AFTER, ROTATIONS, Rotation
+from ..program.task_file import CubeTask, Task
+from ..program.tasks import GOAL_FACE, build_program, task_scene
+from ..program.world import support_height
+from ..scene import Scene, SceneObject
+from ..verify.events import supports
+from .candidates import Candidate, Checked, clear_candidates
+from .estimate import rest_to_rest
+from .placement import reference_candidate
+from .sites import free_sites
+from .transfer import RELEASE_GAP, Transfer, cube_resting
+
+TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,
+                               "pick_straight_place_down": -math.pi / 2}
+REFERENCE_PREFERENCE = 1e-6  # s: on a tie the reference's stop is kept
+
+
+class TaskInfeasibleError(TenaciError):
+    """No candidate can do one step of the task; the message names the cube, the action and
+    the nearest miss."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """A transfer with its clear candidates."""
+
+    transfer: Transfer
+    checked: Checked
+    reference_note: str
+
+
+@dataclass(frozen=True, eq=False)
+class TaskStops:
+    """The searched transfers, the candidate taken for each, and the world at the end."""
+
+    steps: tuple[Step, ...]
+    chosen: tuple[Candidate, ...]
+    order: tuple[str, ...]
+    estimate: float  # s: the ranking's stop-to-stop time
+    planning_time: float  # s the search took
+    final: tuple[SceneObject, ...]
+
+    def to_dict(self) -> dict:
+        rows = []
+        for step, taken in zip(self.steps, self.chosen, strict=True):
+            t = step.transfer
+            rows.append({
+                "cube": t.cube, "action": t.action, "turn_deg": round(math.degrees(t.turn)),
+                "from": [round(float(v), 4) for v in t.pick.position[:2]],
+                "to": [round(float(v), 4) for v in t.place.position[:2]],
+                "grasp_pitch": round(taken.pitch_pick, 4),
+                "release_pitch": round(taken.pitch_place, 4),
+                "grip_mm": [round(taken.grip.along * 1000, 1), round(taken.grip.up * 1000, 1)],
+                "face_cover": round(taken.cover, 3),
+                "own_estimate_s": round(taken.seconds, 4),
+                "candidates_checked": step.checked.tried,
+                "clear": len(step.checked.clear),
+                "reference": _reference_outcome(step, taken),
+            })
+        return {"order": list(self.order), "estimate_s": round(self.estimate, 4),
+                "planning_s": round(self.planning_time, 4), "transfers": rows}
+
+
+def _reference_outcome(step: Step, taken: Candidate) -> str:
+    """Why the reference's stops for this step were or were not taken."""
+    if taken.reference:
+        return "taken: clear, puts the cube where the task says, no slower"
+    if step.checked.reference_miss is not None:
+        return f"not clear: {step.checked.reference_miss.text()}"
+    reference = [c for c in step.checked.clear if c.reference]
+    if reference:
+        return "clear, but a faster chain was found"
+    return step.reference_note or "not checked: enough faster candidates were clear"
+
+
+@dataclass(frozen=True)
+class _Intent:
+    cube: CubeTask
+    finish: tuple[float, float]
+    goal: str
+    action: str
+
+
+def rotation_sequences(start: str, goal: str) -> list[tuple[Rotation, ...]]:
+    """Every shortest sequence of rotations taking the red face from start to goal."""
+    for length in range(4):
+        found = []
+        for sequence in itertools.product(ROTATIONS, repeat=length):
+            face = start
+            for rotation in sequence:
+                face = FACE_AFTER[rotation][face]
+            if face == goal:
+                found.append(sequence)
+        if found:
+            return found
+    raise TaskInfeasibleError(f"no rotations take the red face from {start!r} to {goal!r}")
+
+
+def _intents(task: Task) -> list[_Intent]:
+    out = []
+    for cube in task.cubes:
+        if task.kind == "stack":
+            finish, action = task.cubes[0].finish, "stack"
+        else:
+            finish, action = cube.finish or cube.start, task.kind
+        out.append(_Intent(cube, finish, cube.goal or GOAL_FACE.get(task.kind, cube.red),
+                           action))
+    return out
+
+
+class _Search:
+    def __init__(self, task: Task, arm: Arm, scene: Scene):
+        self.task, self.arm, self.scene = task, arm, scene
+        self.cache: dict[tuple, Checked] = {}
+        self.reference = _reference_steps(task, arm)
+        self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
+                                                         if c.finish is not None]
+
+    # -- one transfer -------------------------------------------------------------------
+
+    def transfer(self, objects: dict[str, SceneObject], intent: _Intent, site, turn: float,
+                 red_after: str, action: str) -> Transfer:
+        cube = objects[intent.cube.name]
+        during = [o for o in objects.values() if o.name != cube.name]
+        bottom = support_height(during, site[0], site[1], self.scene.holder.floor,
+                                self.scene.holder.inner)
+        place = cube_resting(cube, site[0], site[1], bottom + RELEASE_GAP, red_after)
+        return Transfer(cube.name, intent.cube.field, action, turn, cube, place, red_after,
+                        tuple(objects.values()), frozenset(supports(cube, objects.values())),
+                        frozenset(supports(place, during)))
+
+    def checked(self, transfer: Transfer, index: int) -> tuple[Checked, str]:
+        key = (transfer.cube, round(transfer.turn, 6),
+               tuple(np.round(transfer.place.position, 5)),
+               tuple((o.name, *np.round(o.position, 5)) for o in transfer.before))
+        reference, note = reference_candidate(self.arm, transfer, self.reference, index)
+        key = (*key, index if reference is not None else -1)
+        if key not in self.cache:
+            self.cache[key] = clear_candidates(self.arm, transfer,
+                                               [reference] if reference is not None else [])
+        return self.cache[key], note
+
+    # -- one cube -----------------------------------------------------------------------
+
+    def cube_steps(self, objects, intent: _Intent, first_index: int) -> tuple[list[Step], dict]:
+        """The fastest feasible transfers for one cube (fewest rotations), and the world
+        after; TaskInfeasibleError with the nearest miss when there are none."""
+        name = intent.cube.name
+        current = tuple(float(v) for v in objects[name].position[:2])
+        best, misses = None, []
+        for sequence in rotation_sequences(objects[name].red, intent.goal):
+            if not sequence and math.dist(current, intent.finish) < 1e-6:
+                return [], objects
+            found = self._sequence(objects, intent, sequence, first_index, misses)
+            if found is not None and (best is None or _own_time(found[0]) < _own_time(best[0])):
+                best = found
+        if best is None:
+            raise TaskInfeasibleError(_refusal(intent, misses))
+        return best
+
+    def _sequence(self, objects, intent: _Intent, sequence, index: int, misses: list):
+        """Transfers for one rotation sequence (or a plain move): each rotation in place (the
+        last one on the way to the finish), or where that is blocked at a free site, and the
+        cube then carried on; None when nothing works."""
+        name = intent.cube.name
+
+        def attempt(objects, site, turn, red_after, action, steps):
+            transfer = self.transfer(objects, intent, site, turn, red_after, action)
+            checked, note = self.checked(transfer, index + len(steps))
+            if not checked.clear:
+                misses.append((transfer, checked))
+                return None
+            return {**objects, name: transfer.place}, [*steps, Step(transfer, checked, note)]
+
+        def extend(objects, k, steps):
+            here = tuple(float(v) for v in objects[name].position[:2])
+            at_finish = math.dist(here, intent.finish) < 1e-6
+            if k == len(sequence):
+                if at_finish:
+                    return steps, objects
+                action = "stack" if intent.action == "stack" else "move"
+                done = attempt(objects, intent.finish, 0.0, objects[name].red, action, steps)
+                return None if done is None else (done[1], done[0])
+            red_after = FACE_AFTER[sequence[k]][objects[name].red]
+            last = k == len(sequence) - 1
+            sites = [(intent.finish if last else here,
+                      "rotate" if at_finish or not last else "rotate on the way")]
+            sites += [(site, "rotate at a free site") for site in
+                      free_sites(self.scene, objects.values(), self.reserved, here,
+                                 intent.finish)]
+            for site, action in sites:
+                done = attempt(objects, site, TURN[sequence[k]], red_after, action, steps)
+                if done is not None and (found := extend(*done[:1], k + 1, done[1])):
+                    return found
+            return None
+
+        return extend(objects, 0, [])
+
+
+def _own_time(steps: list[Step]) -> float:
+    return sum(step.checked.clear[0].seconds for step in steps)
+
+
+def _refusal(intent: _Intent, misses: list) -> str:
+    cube = intent.cube
+    what = (f"cube {cube.name!r} ({cube.field}): no grasp and release can "
+            f"{intent.action} it from ({cube.start[0]:.3f}, {cube.start[1]:.3f}) to "
+            f"({intent.finish[0]:.3f}, {intent.finish[1]:.3f}) with its red face {intent.goal}")
+    tried = [(t, c) for t, c in misses if c.nearest is not None]
+    if not tried:
+        return f"{what}: no configuration of the arm reaches the grasp and the release"
+    transfer, checked = min(tried, key=lambda item: item[1].nearest.shortfall)
+    return f"{what}; nearest miss ({transfer.action}): {checked.nearest.text()}"
+
+
+def _reference_steps(task: Task, arm: Arm) -> list[tuple[str, float, tuple, np.ndarray,
+                                                          np.ndarray]]:
+    """The reference program's transfers: (cube, turn, place site, grasp pose, release
+    pose) in order; empty when it has none for this task."""
+    try:
+        program = build_program(task, arm)
+    except TenaciError:
+        return []
+    grasps, releases = [], []
+    for before, waypoint in zip(program.waypoints, program.waypoints[1:], strict=False):
+        if waypoint.gripper < before.gripper:
+            grasps.append(waypoint.pose)
+        elif waypoint.gripper > before.gripper:
+            releases.append(waypoint.pose)
+    out = []
+    for action, grasp, release in zip(program.actions, grasps, releases, strict=False):
+        turn = TURN[action.rotation] if hasattr(action, "rotation") else 0.0
+        out.append((action.cube, turn, (action.finish.x, action.finish.y), grasp, release))
+    return out
+
+
+def _ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
+    """The chain of candidates (one per step) with the least stop-to-stop time: a dynamic
+    programme over the steps, rest to rest between consecutive stops."""
+    home = arm.ik_one(np.array(HOME_POSE))
+    costs = [0.0]
+    ends = [home]
+    back: list[list[int]] = []
+    for step in steps:
+        options = step.checked.clear
+        new_costs, new_back = [], []
+        for candidate in options:
+            totals = [cost + rest_to_rest(arm.limits, end, candidate.q_pick)
+                      for cost, end in zip(costs, ends, strict=True)]
+            j = int(np.argmin(totals))
+            bonus = REFERENCE_PREFERENCE if candidate.reference else 0.0
+            new_costs.append(totals[j] + candidate.seconds - bonus)
+            new_back.append(j)
+        costs, ends = new_costs, [c.q_place for c in options]
+        back.append(new_back)
+    chosen: list[Candidate] = []
+    k = int(np.argmin(costs)) if steps else 0
+    for step, pointers in zip(reversed(steps), reversed(back), strict=True):
+        chosen.append(step.checked.clear[k])
+        k = pointers[k]
+    return chosen[::-1], float(min(costs))
+
+
+def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops | None:
+    """The searched stops of a cube task (move, rotate, stack); None for other kinds, which
+    keep the reference's program. TaskInfeasibleError when no candidate can do a step."""
+    if task.kind not in ("move", "rotate", "stack"):
+        return None
+    began = time.perf_counter()
+    scene = scene or task_scene(task)
+    search = _Search(task, arm, scene)
+    intents = _intents(task)
+    orders = [intents]
+    if task.kind == "stack":
+        orders += [list(p) for p in itertools.permutations(intents)][1:]
+    first_error = None
+    for order in orders:
+        objects = {o.name: o for o in scene.objects}
+        steps: list[Step] = []
+        try:
+            for intent in order:
+                found, objects = search.cube_steps(objects, intent, len(steps))
+                steps += found
+        except TaskInfeasibleError as exc:
+            first_error = first_error or exc
+            continue
+        chosen, estimate = _ranked(arm, steps)
+        return TaskStops(tuple(steps), tuple(chosen), tuple(i.cube.name for i in order),
+                         estimate, time.perf_counter() - began, tuple(objects.values()))
+    raise first_error
+

@@ -1,0 +1,39 @@
+"""Free sites: spots on the board where a cube can be put down to be rotated, clear of every
+holder and cube with room for the open fingers, and within the arm's comfortable reach."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene import Scene
+
+GRID = 0.025  # m: the plate's holes
+REACH = (0.12, 0.26)  # m from joint 1
+ROOM = 0.06  # m from a free site's centre to any object's box: the open fingers' half span
+NEAREST = 4  # free sites tried per rotation, nearest to where the cube is and goes first
+
+
+def free_sites(scene: Scene, objects, reserved, near: tuple[float, float],
+               towards: tuple[float, float]) -> list[tuple[float, float]]:
+    """Up to NEAREST free grid cells, ordered by the detour through them from `near` to
+    `towards`; `reserved` (x, y) sites (other cubes' starts and finishes) are kept clear."""
+    xs = np.arange(math.ceil(scene.board_x[0] / GRID), math.floor(scene.board_x[1] / GRID) + 1)
+    ys = np.arange(math.ceil(scene.board_y[0] / GRID), math.floor(scene.board_y[1] / GRID) + 1)
+    cells = np.array([(x * GRID, y * GRID) for x in xs for y in ys])
+    radius = np.hypot(cells[:, 0], cells[:, 1])
+    cells = cells[(radius >= REACH[0]) & (radius <= REACH[1])]
+    keep = np.ones(len(cells), dtype=bool)
+    for obj in objects:
+        if obj.kind == "base":
+            continue
+        lo, hi = obj.aabb()
+        gap = np.maximum(np.maximum(lo[:2] - cells, cells - hi[:2]), 0.0)
+        keep &= np.linalg.norm(gap, axis=1) >= ROOM
+    for x, y in reserved:
+        keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= ROOM + 0.0145
+    cells = cells[keep]
+    detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
+              + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
+    return [(float(x), float(y)) for x, y in cells[np.argsort(detour, kind="stable")][:NEAREST]]

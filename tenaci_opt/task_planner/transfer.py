@@ -1,0 +1,60 @@
+"""One transfer: a cube grasped where it stands and let go where it goes next, turned by a
+quarter turn about the fingers' axis or not at all; and the world around it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene import CUBE_SIZE, SceneObject, radial_yaw
+from ..shapes import transform
+
+RELEASE_GAP = 0.0005  # m between the cube and its support when the fingers let go
+
+
+@dataclass(frozen=True, eq=False)
+class Transfer:
+    """`cube` (its task field `field`) from `pick` to `place`, turned by `turn` rad (0 or a
+    quarter turn), its red face then `red_after`. `before`: the world's objects before the
+    grasp (the cube among them); `supports_pick` and `supports_place`: what the cube rests
+    on at either end (names, "floor" for the board)."""
+
+    cube: str
+    field: str
+    action: str  # "move", "rotate in place", "rotate at a free site", "stack"
+    turn: float
+    pick: SceneObject
+    place: SceneObject
+    red_after: str
+    before: tuple[SceneObject, ...]
+    supports_pick: frozenset[str]
+    supports_place: frozenset[str]
+
+    @property
+    def during(self) -> tuple[SceneObject, ...]:
+        """The world while the cube is carried (without it)."""
+        return tuple(o for o in self.before if o.name != self.cube)
+
+    @property
+    def after(self) -> tuple[SceneObject, ...]:
+        """The world once the cube is let go at its place."""
+        return (*self.during, self.place)
+
+    def describe(self) -> str:
+        x, y = self.place.position[:2]
+        return f"{self.cube} ({self.field}) {self.action} to ({x:.3f}, {y:.3f})"
+
+
+def cube_resting(cube: SceneObject, x: float, y: float, bottom: float, red: str) -> SceneObject:
+    """The cube standing upright at (x, y) with its bottom at `bottom`, radially aligned."""
+    pose = transform((x, y, bottom + CUBE_SIZE / 2), radial_yaw(x, y))
+    return SceneObject(cube.name, cube.kind, pose, cube.primitives, cube.graspable, red,
+                       cube.grip_height, cube.tip)
+
+
+def radial_frame(centre: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """(unit radial direction (2,), r, z) of a point."""
+    r = math.hypot(centre[0], centre[1])
+    return np.array([centre[0], centre[1]]) / max(r, 1e-12), r, float(centre[2])
