@@ -762,18 +762,22 @@ def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path, mo
 
     monkeypatch.setattr(optimised.OptimisedPlanner, "_fcl_clearance", staticmethod(first_short))
     straight = OptimisedPlanner(replace(OptimiserSettings(), leg_lean=0.0))
-    planned = plan_task(path, straight, arm)
-    names = [w.name for w in planned.plan.waypoints]
+    t = load_task(path)  # the reference program's stops: the place beside the holder
+    scene = task_scene(t)
+    plan = straight.plan(PlanningProblem(arm, build_program(t, arm).waypoints,
+                                         straight.default_period, scene=scene))
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=straight.default_margin))
+    names = [w.name for w in plan.waypoints]
     leaving = next(key for key in legs if names[key[0]] == "cube 1 rotate place"
                    and names[key[1]] == "cube 2 rotate grip")
     before, after = legs[leaving][:2]
     assert all(b >= a for a, b in zip(before, after, strict=True)) and after != before
-    report = next(m for m in planned.plan.settings["optimiser"]["motions"]
+    report = next(m for m in plan.settings["optimiser"]["motions"]
                   if m["from"] == "cube 1 rotate place" and m["to"] == "cube 2 rotate grip")
     assert report["status"] == "optimised" and report["rounds"] == 2
     assert report["sphere_growth_m"] >= 0.002 and report["min_clearance_m"] >= 0.005 - 1e-6
-    assert planned.plan.settings["optimiser"]["fallbacks"] == 0
-    assert planned.plan.verification.passed, planned.plan.verification.summary
+    assert plan.settings["optimiser"]["fallbacks"] == 0
+    assert plan.verification.passed, plan.verification.summary
 
 
 def test_legs_never_dip_below_their_stop(arm, tmp_path):

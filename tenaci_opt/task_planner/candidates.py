@@ -2,16 +2,16 @@
 
 A candidate is a grasp pitch, a grip point (`grip.Grip`) and the release pitch that follows
 from the transfer's turn; the cube then lands exactly where the transfer puts it. Candidates
-are checked in order of their own rest-to-rest time (grasp to release, `estimate`), a batch at
-a time, until enough are clear: at the grasp and the release with the fingers open, closing
-and holding, and along both vertical legs, where the optimiser's motions leave and reach the
-stops.
+are checked in order of a bound of their own grasp-to-release time (`estimate.travel_bound`),
+a batch at a time, until enough are clear: at the grasp and the release with the fingers open,
+closing and holding, and along both vertical legs, where the optimiser's motions leave and
+reach the stops. The clear ones are then timed with ruckig (`estimate.rest_to_rest`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from ..ik import BRANCH_NAMES
 from ..scene import SceneObject
 from ..shapes import transform
 from .contacts import AT_STOP, STOP_BUFFER, Miss, arm_misses, finger_pairs, object_miss
-from .estimate import rest_to_rest
+from .estimate import rest_to_rest, travel_bound
 from .grip import Grip, face_cover, grip_candidates, holds, tcp_for_centre
 from .transfer import Transfer, radial_frame
 
@@ -35,7 +35,8 @@ FIRST_BACKWARD_BRANCH = BRANCH_NAMES.index("backward elbow-up")
 @dataclass(frozen=True)
 class Candidate:
     """A grasp and release for one transfer: tool poses (x, y, z, pitch) and configurations
-    (4,) at both, the grip, and the own rest-to-rest time estimate (s)."""
+    (4,) at both and at the tops of their legs, the grip, and the own time estimate (s):
+    a bound before the checks, ruckig's once clear."""
 
     pitch_pick: float
     pitch_place: float
@@ -44,6 +45,8 @@ class Candidate:
     pose_place: np.ndarray
     q_pick: np.ndarray
     q_place: np.ndarray
+    q_pick_top: np.ndarray
+    q_place_top: np.ndarray
     seconds: float
     cover: float  # share of the side faces under the pads
     reference: bool = False
@@ -110,10 +113,11 @@ def enumerate_candidates(arm: Arm, transfer: Transfer) -> list[tuple[Candidate, 
         q_picks, q_places = legs_above(arm, picks), legs_above(arm, places)
         ok = np.all(np.isfinite(q_picks), axis=(0, 2)) & np.all(np.isfinite(q_places),
                                                                  axis=(0, 2))
+        bound = travel_bound(arm.limits, q_picks[0], q_places[0])
         for i in np.flatnonzero(ok):
-            seconds = rest_to_rest(arm.limits, q_picks[0, i], q_places[0, i])
             out.append((Candidate(float(held[i]), float(held[i] + transfer.turn), grip,
-                                  picks[i], places[i], q_picks[0, i], q_places[0, i], seconds,
+                                  picks[i], places[i], q_picks[0, i], q_places[0, i],
+                                  q_picks[-1, i], q_places[-1, i], float(bound[i]),
                                   float(cover[i])),
                         q_picks[:, i], q_places[:, i]))
     out.sort(key=lambda item: item[0].rank)
@@ -204,5 +208,6 @@ def clear_candidates(arm: Arm, transfer: Transfer,
                 reference_miss = miss
             if miss is not None and (nearest is None or miss.shortfall < nearest.shortfall):
                 nearest = miss
+    clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place)) for c in clear]
     clear.sort(key=lambda c: c.rank)
     return Checked(tuple(clear), None if clear else nearest, tried, reference_miss)

@@ -12,7 +12,6 @@ from ..arm import Arm
 from ..errors import TenaciError
 from ..robot_geometry import body_frames
 from .candidates import Candidate, legs_above
-from .estimate import rest_to_rest
 from .grip import Grip, face_cover
 from .transfer import RELEASE_GAP, Transfer, radial_frame
 
@@ -77,7 +76,7 @@ def reference_candidate(arm: Arm, transfer: Transfer, reference, index: int
     offset = np.array([r - tcp_r, z - grasp[2]])
     grip = Grip(float(offset @ d), float(offset @ u))
     candidate = Candidate(float(grasp[3]), float(release[3]), grip, grasp, release, q_pick,
-                          q_place, rest_to_rest(arm.limits, q_pick, q_place),
+                          q_place, legs_pick[-1], legs_place[-1], 0.0,
                           float(face_cover(grasp[3], grip)), reference=True)
     return (candidate, legs_pick, legs_place), ""
 

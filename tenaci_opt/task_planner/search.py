@@ -36,7 +36,7 @@ from .transfer import RELEASE_GAP, Transfer, cube_resting
 
 TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,
                                "pick_straight_place_down": -math.pi / 2}
-REFERENCE_PREFERENCE = 1e-6  # s: on a tie the reference's stop is kept
+REFERENCE_PREFERENCE = 0.15  # of a step's estimate, its error at the 90th percentile
 
 
 class TaskInfeasibleError(TenaciError):
@@ -210,7 +210,7 @@ class _Search:
             sites = [(intent.finish if last else here,
                       "rotate" if at_finish or not last else "rotate on the way")]
             sites += [(site, "rotate at a free site") for site in
-                      free_sites(self.scene, objects.values(), self.reserved, here,
+                      free_sites(self.arm, self.scene, objects.values(), self.reserved, here,
                                  intent.finish)]
             for site, action in sites:
                 done = attempt(objects, site, TURN[sequence[k]], red_after, action, steps)
@@ -260,7 +260,10 @@ def _reference_steps(task: Task, arm: Arm) -> list[tuple[str, float, tuple, np.n
 
 def _ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
     """The chain of candidates (one per step) with the least stop-to-stop time: a dynamic
-    programme over the steps, rest to rest between consecutive stops."""
+    programme over the steps, rest to rest from each stop to the next. The reference's stop
+    is kept unless the steps to it and on from it are faster by more than
+    `REFERENCE_PREFERENCE` of their time another way (the estimate's error against the
+    optimiser's motions)."""
     home = arm.ik_one(np.array(HOME_POSE))
     costs = [0.0]
     ends = [home]
@@ -269,11 +272,12 @@ def _ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
         options = step.checked.clear
         new_costs, new_back = [], []
         for candidate in options:
-            totals = [cost + rest_to_rest(arm.limits, end, candidate.q_pick)
-                      for cost, end in zip(costs, ends, strict=True)]
+            legs = [rest_to_rest(arm.limits, q, candidate.q_pick) + candidate.seconds
+                    for q in ends]
+            totals = [cost + leg for cost, leg in zip(costs, legs, strict=True)]
             j = int(np.argmin(totals))
-            bonus = REFERENCE_PREFERENCE if candidate.reference else 0.0
-            new_costs.append(totals[j] + candidate.seconds - bonus)
+            bonus = REFERENCE_PREFERENCE * legs[j] if candidate.reference else 0.0
+            new_costs.append(totals[j] - bonus)
             new_back.append(j)
         costs, ends = new_costs, [c.q_place for c in options]
         back.append(new_back)
@@ -282,7 +286,14 @@ def _ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
     for step, pointers in zip(reversed(steps), reversed(back), strict=True):
         chosen.append(step.checked.clear[k])
         k = pointers[k]
-    return chosen[::-1], float(min(costs))
+    chosen.reverse()
+    return chosen, _chain_time(arm, chosen)
+
+
+def _chain_time(arm: Arm, chosen: list[Candidate]) -> float:
+    ends = [arm.ik_one(np.array(HOME_POSE))] + [c.q_place for c in chosen]
+    return sum(rest_to_rest(arm.limits, q, c.q_pick) + c.seconds
+               for q, c in zip(ends, chosen, strict=False))
 
 
 def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops | None:

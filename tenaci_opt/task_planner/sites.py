@@ -1,5 +1,7 @@
 """Free sites: spots on the board where a cube can be put down to be rotated, clear of every
-holder and cube with room for the open fingers, and within the arm's comfortable reach."""
+holder and cube with room for the open fingers, where the arm reaches a cube on the board
+both facing down and facing straight (a rotation needs the one at its grasp and the other at
+its release)."""
 
 from __future__ import annotations
 
@@ -7,15 +9,18 @@ import math
 
 import numpy as np
 
+from ..arm import Arm
+from ..program.params import FACING_DOWN, FACING_STRAIGHT
 from ..scene import Scene
 
 GRID = 0.025  # m: the plate's holes
 REACH = (0.12, 0.26)  # m from joint 1
 ROOM = 0.06  # m from a free site's centre to any object's box: the open fingers' half span
 NEAREST = 4  # free sites tried per rotation, nearest to where the cube is and goes first
+_ON_THE_BOARD = -0.005  # m: the reference's grasp heights are for a cube in a holder
 
 
-def free_sites(scene: Scene, objects, reserved, near: tuple[float, float],
+def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, float],
                towards: tuple[float, float]) -> list[tuple[float, float]]:
     """Up to NEAREST free grid cells, ordered by the detour through them from `near` to
     `towards`; `reserved` (x, y) sites (other cubes' starts and finishes) are kept clear."""
@@ -34,6 +39,10 @@ def free_sites(scene: Scene, objects, reserved, near: tuple[float, float],
     for x, y in reserved:
         keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= ROOM + 0.0145
     cells = cells[keep]
+    for approach in (FACING_DOWN, FACING_STRAIGHT):
+        poses = np.column_stack([cells, np.full(len(cells), approach.grip_z + _ON_THE_BOARD),
+                                 np.full(len(cells), approach.pitch)])
+        cells = cells[arm.ik_first_valid(poses).valid] if len(cells) else cells
     detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
               + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
     return [(float(x), float(y)) for x, y in cells[np.argsort(detour, kind="stable")][:NEAREST]]
