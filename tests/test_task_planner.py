@@ -8,7 +8,7 @@ import pytest
 
 from tenaci_opt.program.faces import FACE_AFTER, ROTATIONS
 from tenaci_opt.program.task_file import load_task
-from tenaci_opt.task_planner.grip import Grip, face_cover, holds, tcp_for_centre
+from tenaci_opt.task_planner.grip import face_cover, holds, tcp_for_centre
 from tenaci_opt.task_planner.placement import placement_error, released_pose
 from tenaci_opt.task_planner.search import TaskInfeasibleError, choose_stops, rotation_sequences
 
@@ -35,7 +35,7 @@ def test_a_grip_holds_the_cube_centre_where_it_says_at_any_pitch():
         pitch, along, up = rng.uniform(-2.2, 0.6), rng.uniform(0, 0.03), rng.uniform(-0.015,
                                                                                      0.015)
         centre = rng.uniform([0.1, 0.0], [0.25, 0.08])
-        tcp = tcp_for_centre(centre, pitch, Grip(along, up))
+        tcp = tcp_for_centre(centre, pitch, along, up)
         d = np.array([math.cos(pitch), math.sin(pitch)])
         u = np.array([-math.sin(pitch), math.cos(pitch)])
         np.testing.assert_allclose(tcp + along * d + up * u, centre, atol=1e-12)
@@ -44,9 +44,9 @@ def test_a_grip_holds_the_cube_centre_where_it_says_at_any_pitch():
 def test_the_reference_grips_cover_the_faces_they_hold():
     """Facing down the reference's TCP is 19.5 mm above the centre: the pads reach 1.2 mm
     past it, over 14 of the face's 25 mm; facing straight it is 11.5 mm above."""
-    assert face_cover(-math.pi / 2, Grip(0.0195, 0.0)) == pytest.approx(5 / 9)
-    assert face_cover(0.0, Grip(0.0, -0.0115)) == pytest.approx(7 / 9)
-    assert not holds(-math.pi / 2, Grip(0.03, 0.0))  # the pads barely reach the cube
+    assert face_cover(-math.pi / 2, 0.0195, 0.0) == pytest.approx(5 / 9)
+    assert face_cover(0.0, 0.0, -0.0115) == pytest.approx(7 / 9)
+    assert not holds(-math.pi / 2, 0.03, 0.0)  # the pads barely reach the cube
 
 
 @pytest.mark.parametrize("name", CUBE_TASKS)

@@ -16,12 +16,22 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..arm import Arm
+from ..collision import CollisionWorld
 from ..ik import BRANCH_NAMES
 from ..scene import SceneObject
 from ..shapes import transform
-from .contacts import AT_STOP, STOP_BUFFER, Miss, arm_misses, finger_pairs, object_miss
+from .contacts import (
+    AT_STOP,
+    LEG_BUFFER,
+    ROOMY,
+    Miss,
+    arm_misses,
+    finger_pairs,
+    object_miss,
+    world_of,
+)
 from .estimate import rest_to_rest, travel_bound
-from .grip import Grip, face_cover, grip_candidates, holds, tcp_for_centre
+from .grip import Grip, grip_table, tcp_for_centre
 from .transfer import Transfer, radial_frame
 
 PITCH_STEP = 0.05  # rad between the grasp pitches tried
@@ -65,12 +75,15 @@ class Checked:
     nearest: Miss | None
     tried: int
     reference_miss: Miss | None = None  # what the reference's own stops touch
+    roomy: bool = False  # the clear ones keep `ROOMY` from everything they may not touch
 
 
-def _tool_poses(centre: np.ndarray, pitch: np.ndarray, grip: Grip) -> np.ndarray:
-    """(n, 4) TCP poses holding a cube centred at `centre` (3,) with this grip at `pitch`."""
+def _tool_poses(centre: np.ndarray, pitch: np.ndarray, along: np.ndarray,
+                up: np.ndarray) -> np.ndarray:
+    """(n, 4) TCP poses holding a cube centred at `centre` (3,) with grips (along, up) at
+    `pitch`, each (n,)."""
     radial, r, z = radial_frame(centre)
-    tcp = tcp_for_centre(np.array([r, z]), pitch, grip)
+    tcp = tcp_for_centre(np.array([r, z]), pitch, along, up)
     xy = tcp[:, :1] * radial[None]
     return np.column_stack([xy, tcp[:, 1], pitch])
 
@@ -94,82 +107,127 @@ def _cube_lifted(cube: SceneObject, height: float) -> SceneObject:
     return cube.moved_to(transform((0.0, 0.0, height)) @ cube.pose)
 
 
-def enumerate_candidates(arm: Arm, transfer: Transfer) -> list[tuple[Candidate, np.ndarray,
-                                                                     np.ndarray]]:
-    """Every reachable candidate with the legs' configurations at pick and place, each
-    (heights, 4), in order of its own time estimate."""
-    pitches = np.arange(PITCH_RANGE[0], PITCH_RANGE[1] + 1e-9, PITCH_STEP)
-    pitches = pitches[(pitches + transfer.turn >= PITCH_RANGE[0] - 1e-9)
-                      & (pitches + transfer.turn <= PITCH_RANGE[1] + 1e-9)]
-    out = []
-    for grip in grip_candidates():
-        cover = face_cover(pitches, grip)
-        kept = holds(pitches, grip)
-        held, cover = pitches[kept], cover[kept]
-        if held.size == 0:
-            continue
-        picks = _tool_poses(transfer.pick.position, held, grip)
-        places = _tool_poses(transfer.place.position, held + transfer.turn, grip)
-        q_picks, q_places = legs_above(arm, picks), legs_above(arm, places)
-        ok = np.all(np.isfinite(q_picks), axis=(0, 2)) & np.all(np.isfinite(q_places),
-                                                                 axis=(0, 2))
-        bound = travel_bound(arm.limits, q_picks[0], q_places[0])
-        for i in np.flatnonzero(ok):
-            out.append((Candidate(float(held[i]), float(held[i] + transfer.turn), grip,
-                                  picks[i], places[i], q_picks[0, i], q_places[0, i],
-                                  q_picks[-1, i], q_places[-1, i], float(bound[i]),
-                                  float(cover[i])),
-                        q_picks[:, i], q_places[:, i]))
-    out.sort(key=lambda item: item[0].rank)
-    return out
+@dataclass(frozen=True, eq=False)
+class Pool:
+    """A transfer's reachable candidates as arrays, in order of their bound (`seconds`):
+    the grasp and release poses (n, 4) and the legs above them (n, heights, 4)."""
+
+    pitch: np.ndarray
+    grip_along: np.ndarray
+    grip_up: np.ndarray
+    cover: np.ndarray
+    turn: float
+    poses_pick: np.ndarray
+    poses_place: np.ndarray
+    legs_pick: np.ndarray
+    legs_place: np.ndarray
+    seconds: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.pitch)
+
+    def candidate(self, i: int) -> Candidate:
+        return Candidate(float(self.pitch[i]), float(self.pitch[i] + self.turn),
+                         Grip(float(self.grip_along[i]), float(self.grip_up[i])),
+                         self.poses_pick[i], self.poses_place[i], self.legs_pick[i, 0],
+                         self.legs_place[i, 0], self.legs_pick[i, -1], self.legs_place[i, -1],
+                         float(self.seconds[i]), float(self.cover[i]))
 
 
-def _phases(arm: Arm, transfer: Transfer):
-    """The checks of a candidate, most telling first: (configurations' leg heights at the
-    pick or the place, opening, objects, allowed pairs, where)."""
+def enumerate_candidates(arm: Arm, transfer: Transfer) -> Pool:
+    """Every reachable candidate, in order of the bound of its own time."""
+    table = grip_table(*PITCH_RANGE, PITCH_STEP)
+    place_pitch = table.pitch + transfer.turn
+    rows = np.flatnonzero((place_pitch >= PITCH_RANGE[0] - 1e-9)
+                          & (place_pitch <= PITCH_RANGE[1] + 1e-9))
+    pitch, along, up = table.pitch[rows], table.along[rows], table.up[rows]
+    picks = _tool_poses(transfer.pick.position, pitch, along, up)
+    places = _tool_poses(transfer.place.position, pitch + transfer.turn, along, up)
+    legs_pick = legs_above(arm, picks).swapaxes(0, 1)
+    legs_place = legs_above(arm, places).swapaxes(0, 1)
+    ok = np.all(np.isfinite(legs_pick), axis=(1, 2)) & np.all(np.isfinite(legs_place),
+                                                               axis=(1, 2))
+    bound = travel_bound(arm.limits, legs_pick[:, 0], legs_place[:, 0])
+    cover = table.cover[rows]
+    order = np.flatnonzero(ok)[np.lexsort((-cover[ok], np.round(bound[ok], 3)))]
+    return Pool(pitch[order], along[order], up[order], cover[order], transfer.turn,
+                picks[order], places[order], legs_pick[order], legs_place[order],
+                bound[order])
+
+
+@dataclass(frozen=True, eq=False)
+class Phase:
+    """One check of the candidates: the arm at these leg heights (indices into LEG_HEIGHTS)
+    above the pick or the place, with this opening, in this world, these pairs allowed."""
+
+    end: str  # "pick" or "place"
+    heights: tuple[int, ...]
+    opening: float
+    world: CollisionWorld
+    allowed: frozenset
+    where: str
+
+
+def phases(arm: Arm, transfer: Transfer) -> list[Phase]:
+    """The checks of a transfer's candidates, most telling first."""
     gripper = arm.gripper
     opened, held = gripper.opening("open"), gripper.opening("hold_cube")
     between = (opened + held) / 2
     at_pick = finger_pairs({transfer.cube, *transfer.supports_pick})
     at_place = finger_pairs({transfer.cube, *transfer.supports_place})
     up = range(1, len(LEG_HEIGHTS))
-    phases = [("pick", (0,), held, transfer.before, at_pick, "closing at the grasp"),
-              ("place", (0,), held, (*transfer.during, transfer.place), at_place,
-               "at the release")]
-    phases += [("pick", (h,), held, (*transfer.during, _cube_lifted(transfer.pick,
-                                                                    LEG_HEIGHTS[h])),
-                at_pick, "lifting the cube") for h in up]
-    phases += [("place", (h,), held, (*transfer.during, _cube_lifted(transfer.place,
-                                                                     LEG_HEIGHTS[h])),
-                at_place, "lowering the cube") for h in up]
-    phases += [("pick", tuple(range(len(LEG_HEIGHTS))), opened, transfer.before, at_pick,
-                "coming down to the grasp"),
-               ("pick", (0,), between, transfer.before, at_pick, "closing at the grasp"),
-               ("place", (0,), between, transfer.after, at_place, "opening at the release"),
-               ("place", tuple(range(len(LEG_HEIGHTS))), opened, transfer.after, at_place,
-                "leaving the release")]
-    return phases
+    every = tuple(range(len(LEG_HEIGHTS)))
+    before, after = world_of(arm, transfer.before), world_of(arm, transfer.after)
+    rows = [("pick", (0,), held, before, at_pick, "closing at the grasp"),
+            ("place", (0,), held, world_of(arm, (*transfer.during, transfer.place)), at_place,
+             "at the release")]
+    rows += [("pick", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
+        transfer.pick, LEG_HEIGHTS[h]))), at_pick, "lifting the cube") for h in up]
+    rows += [("place", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
+        transfer.place, LEG_HEIGHTS[h]))), at_place, "lowering the cube") for h in up]
+    rows += [("pick", every, opened, before, at_pick, "coming down to the grasp"),
+             ("pick", (0,), between, before, at_pick, "closing at the grasp"),
+             ("place", (0,), between, after, at_place, "opening at the release"),
+             ("place", every, opened, after, at_place, "leaving the release")]
+    return [Phase(*row) for row in rows]
 
 
-def check(arm: Arm, transfer: Transfer, legs_pick: np.ndarray, legs_place: np.ndarray
-          ) -> list[Miss | None]:
+@dataclass(frozen=True)
+class Verdict:
+    """A candidate's checks: the contact that rules it out (None: clear), and whether it
+    keeps `ROOMY` from everything it may not touch."""
+
+    miss: Miss | None
+    roomy: bool
+
+
+def check(checks: list[Phase], legs_pick: np.ndarray, legs_place: np.ndarray
+          ) -> list[Verdict]:
     """Per candidate (legs (n, heights, 4) at pick and place): its worst contact in the first
-    check it fails, or None when it passes them all."""
+    check it fails, or that it passes them all (and whether with room)."""
     n = legs_pick.shape[0]
     misses: list[Miss | None] = [None] * n
-    for end, heights, opening, objects, allowed, where in _phases(arm, transfer):
+    roomy = [True] * n
+    for phase in checks:
         alive = [k for k in range(n) if misses[k] is None]
         if not alive:
             break
-        legs = legs_pick if end == "pick" else legs_place
-        q = legs[alive][:, list(heights)].reshape(-1, 4)
-        required = AT_STOP if heights == (0,) else STOP_BUFFER
-        found = arm_misses(arm, objects, q, opening, where, allowed, required)
+        legs = legs_pick if phase.end == "pick" else legs_place
+        q = legs[alive][:, list(phase.heights)].reshape(-1, 4)
+        found = arm_misses(phase.world, q, phase.opening, phase.where, phase.allowed, ROOMY)
+        count = len(phase.heights)
         for i, k in enumerate(alive):
-            mine = [m for m in found[i * len(heights):(i + 1) * len(heights)] if m is not None]
-            if mine:
-                misses[k] = max(mine, key=lambda m: m.shortfall)
-    return misses
+            for h, miss in zip(phase.heights, found[i * count:(i + 1) * count], strict=True):
+                if miss is None:
+                    continue
+                roomy[k] = False
+                needed = AT_STOP if h == 0 else LEG_BUFFER
+                if miss.distance < needed:
+                    ruled_out = replace(miss, required=needed)
+                    if misses[k] is None or ruled_out.shortfall > misses[k].shortfall:
+                        misses[k] = ruled_out
+    return [Verdict(miss, miss is None and room) for miss, room in zip(misses, roomy,
+                                                                          strict=True)]
 
 
 def cube_path_miss(transfer: Transfer) -> Miss | None:
@@ -188,26 +246,40 @@ def cube_path_miss(transfer: Transfer) -> Miss | None:
 def clear_candidates(arm: Arm, transfer: Transfer,
                      extra: list[tuple[Candidate, np.ndarray, np.ndarray]] = ()) -> Checked:
     """The fastest clear candidates (at most ENOUGH, plus any clear `extra` ones), checked a
-    batch at a time in order of their own time; the nearest miss when none is clear."""
+    batch at a time in order of their bound, those with room where there are any; the
+    nearest miss when none is clear."""
     cube_miss = cube_path_miss(transfer)
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
-    ordered = list(extra) + enumerate_candidates(arm, transfer)
-    clear, nearest, tried, reference_miss = [], None, 0, None
-    start = 0
-    while start < len(ordered) and len([c for c in clear if not c.reference]) < ENOUGH:
-        batch = ordered[start:start + BATCH]
-        start += len(batch)
+    roomy, tight, nearest, tried, reference_miss = [], [], None, 0, None
+
+    def record(candidate: Candidate, verdict: Verdict):
+        nonlocal nearest, reference_miss
+        miss = verdict.miss
+        if miss is None:
+            (roomy if verdict.roomy else tight).append(candidate)
+            return
+        if candidate.reference:
+            reference_miss = miss
+        if nearest is None or miss.shortfall < nearest.shortfall:
+            nearest = miss
+
+    checks = phases(arm, transfer)
+    for candidate, legs_pick, legs_place in extra:
+        record(candidate, check(checks, legs_pick[None], legs_place[None])[0])
+        tried += 1
+    pool = enumerate_candidates(arm, transfer)
+    start, size = 0, BATCH
+    while start < len(pool) and len([c for c in roomy if not c.reference]) < ENOUGH:
+        batch = range(start, min(start + size, len(pool)))
+        start, size = start + len(batch), 2 * size  # a pool that keeps failing: larger calls
         tried += len(batch)
-        misses = check(arm, transfer, np.stack([b[1] for b in batch]),
-                       np.stack([b[2] for b in batch]))
-        for (candidate, _, _), miss in zip(batch, misses, strict=True):
-            if miss is None:
-                clear.append(candidate)
-            elif candidate.reference:
-                reference_miss = miss
-            if miss is not None and (nearest is None or miss.shortfall < nearest.shortfall):
-                nearest = miss
-    clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place)) for c in clear]
+        verdicts = check(checks, pool.legs_pick[batch.start:batch.stop],
+                         pool.legs_place[batch.start:batch.stop])
+        for i, verdict in zip(batch, verdicts, strict=True):
+            record(pool.candidate(i), verdict)
+    clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place))
+             for c in (roomy or tight)[:ENOUGH + 1]]
     clear.sort(key=lambda c: c.rank)
-    return Checked(tuple(clear), None if clear else nearest, tried, reference_miss)
+    return Checked(tuple(clear), None if clear else nearest, tried, reference_miss,
+                   bool(roomy))

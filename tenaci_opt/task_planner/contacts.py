@@ -2,8 +2,9 @@
 
 Touching is allowed where the verification allows it: the fingers on the cube they grasp or
 let go and on what supports it; the cube on its support, no deeper than `CONTACT_TOLERANCE`.
-Everything else must stay `STOP_BUFFER` away: the optimiser's legs follow the vertical only
-closely.
+Everything else must keep `AT_STOP` at the stops, which the planners reach exactly, and
+`LEG_BUFFER` along the vertical legs, which the optimiser follows only closely (it may lean
+and turn the gripper a little). A candidate that keeps `ROOMY` everywhere is preferred.
 """
 
 from __future__ import annotations
@@ -14,14 +15,16 @@ import fcl
 import numpy as np
 
 from ..arm import Arm
-from ..collision import FLOOR, CollisionWorld, static_solids
+from ..collision import FLOOR, CollisionWorld, robot_solids, static_solids
 from ..robot_geometry import GRIPPER_BODIES
 from ..scene import SceneObject
 
 CONTACT_TOLERANCE = 0.001  # m of penetration allowed between an object and its support
-STOP_BUFFER = 0.002  # m kept from everything else along a stop's legs (the optimiser's lean)
-AT_STOP = 0.0001  # m at the stop itself, which the planners reach exactly
+AT_STOP = 0.0001  # m from everything else at the stop itself
+LEG_BUFFER = 0.0005  # m from everything else along a stop's legs
+ROOMY = 0.002  # m: what the optimiser's lean (5% of a 30 mm leg, in x and y) can use up
 _NEAR = 0.003  # m: the collision world reports exactly below this
+_ROBOT = robot_solids()  # the built-in boxes, as the verification checks them
 
 
 @dataclass(frozen=True)
@@ -49,14 +52,17 @@ def finger_pairs(names) -> frozenset[tuple[str, str]]:
     return frozenset((finger, name) for finger in GRIPPER_BODIES for name in names)
 
 
-def arm_misses(arm: Arm, objects, q: np.ndarray, opening: float, where: str,
-               allowed: frozenset = frozenset(), required: float = STOP_BUFFER
+def world_of(arm: Arm, objects) -> CollisionWorld:
+    """The collision world of `objects` and the floor, exact up to the distances checked."""
+    return CollisionWorld(arm, objects, near=_NEAR, robot=_ROBOT)
+
+
+def arm_misses(world: CollisionWorld, q: np.ndarray, opening: float, where: str,
+               allowed: frozenset = frozenset(), required: float = ROOMY
                ) -> list[Miss | None]:
     """Per configuration of q (n, 4): the worst contact the arm (no carried object) makes
-    with `objects` and the floor closer than `required`, or None; `allowed` pairs are not
-    checked."""
+    with the world closer than `required`, or None; `allowed` pairs are not checked."""
     q = np.atleast_2d(q)
-    world = CollisionWorld(arm, objects, near=_NEAR)
     found = world.clearance(q, opening, None, allowed, contact_below=required)
     worst: list[Miss | None] = [None] * len(q)
     for k, body, obj, distance in found.contacts:
@@ -79,7 +85,7 @@ def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
         for solid in mine:
             distance = fcl.distance(solid.fcl_object, other.fcl_object, request,
                                     fcl.DistanceResult())
-            required = -CONTACT_TOLERANCE if other.owner in supports else STOP_BUFFER
+            required = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
             if distance < required:
                 miss = Miss(body or obj.name, other.owner, distance, required, where)
                 if worst is None or miss.shortfall > worst.shortfall:

@@ -11,6 +11,7 @@ p_r - p_g, and it stands upright again when that is a multiple of a quarter turn
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,45 +46,62 @@ def directions(pitch) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)
 
 
-def tcp_for_centre(centre_rz: np.ndarray, pitch, grip: Grip) -> np.ndarray:
-    """(..., 2) TCP (r, z) that holds a cube centred at `centre_rz` with this grip."""
+def tcp_for_centre(centre_rz: np.ndarray, pitch, along, up) -> np.ndarray:
+    """(..., 2) TCP (r, z) that holds a cube centred at `centre_rz` with the grip (along,
+    up), each (...,)."""
     d, u = directions(pitch)
-    return np.asarray(centre_rz, float) - grip.along * d - grip.up * u
+    along, up = np.asarray(along, float)[..., None], np.asarray(up, float)[..., None]
+    return np.asarray(centre_rz, float) - along * d - up * u
 
 
-def face_cover(pitch, grip: Grip) -> np.ndarray:
-    """(...,) share of an upright cube's side face that the pads cover at this pitch."""
-    pitch = np.asarray(pitch, float)
+def face_cover(pitch, along, up) -> np.ndarray:
+    """(...,) share of an upright cube's side face that the pads cover at this pitch and
+    grip (each (...,))."""
     half = CUBE_SIZE / 2
     grid = (np.arange(_FACE_SAMPLES) + 0.5) / _FACE_SAMPLES * CUBE_SIZE - half
     sr, sz = np.meshgrid(grid, grid)
     points = np.stack([sr.ravel(), sz.ravel()], axis=-1)  # face points about the centre (r, z)
     d, u = directions(pitch)
-    # face points in the TCP frame: (along, up)
-    along = grip.along + points @ d[..., None, :].swapaxes(-1, -2)
-    up = grip.up + points @ u[..., None, :].swapaxes(-1, -2)
-    inside = ((along >= PAD_ALONG[0]) & (along <= PAD_ALONG[1])
-              & (up >= PAD_UP[0]) & (up <= PAD_UP[1]))
-    return inside.mean(axis=(-2, -1))
+    # face points in the TCP frame: (along, up), (..., points)
+    in_along = np.asarray(along, float)[..., None] + np.einsum("pk,...k->...p", points, d)
+    in_up = np.asarray(up, float)[..., None] + np.einsum("pk,...k->...p", points, u)
+    inside = ((in_along >= PAD_ALONG[0]) & (in_along <= PAD_ALONG[1])
+              & (in_up >= PAD_UP[0]) & (in_up <= PAD_UP[1]))
+    return inside.mean(axis=-1)
 
 
-def tcp_to_cube(pitch, grip: Grip) -> np.ndarray:
+def tcp_to_cube(pitch, along, up) -> np.ndarray:
     """(...,) distance (m) from the TCP to the cube's box (upright, about the centre)."""
     d, u = directions(pitch)
-    offset = np.abs(grip.along * d + grip.up * u)
+    offset = np.abs(np.asarray(along, float)[..., None] * d + np.asarray(up, float)[..., None] * u)
     return np.linalg.norm(np.maximum(offset - CUBE_SIZE / 2, 0.0), axis=-1)
 
 
-def holds(pitch, grip: Grip) -> np.ndarray:
+def holds(pitch, along, up) -> np.ndarray:
     """(...,) the pads cover enough of the cube, and the TCP is near enough for the
     verification to see the cube grasped (within `GRASP_REACH` of it, less a margin)."""
-    return (face_cover(pitch, grip) >= MIN_COVER) & (tcp_to_cube(pitch, grip)
-                                                    <= GRASP_REACH - 0.002)
+    return (face_cover(pitch, along, up) >= MIN_COVER) & (tcp_to_cube(pitch, along, up)
+                                                          <= GRASP_REACH - 0.002)
 
 
-def grip_candidates() -> tuple[Grip, ...]:
-    """The grip points tried: the cube's centre from the pad's tip region to its middle along
-    the gripper, and across the pad from one edge region to the other (5 mm steps)."""
-    along = np.arange(0.0, 0.0301, 0.005)
-    up = np.arange(-0.015, 0.0151, 0.005)
-    return tuple(Grip(float(a), float(u)) for a in along for u in up)
+@dataclass(frozen=True, eq=False)
+class GripTable:
+    """Every (grasp pitch, grip) pair tried that holds the cube, as arrays (n,)."""
+
+    pitch: np.ndarray
+    along: np.ndarray
+    up: np.ndarray
+    cover: np.ndarray
+
+
+@functools.cache
+def grip_table(pitch_low: float, pitch_high: float, pitch_step: float) -> GripTable:
+    """The grips tried, the cube's centre from the pad's tip region to its middle along the
+    gripper and across the pad from one edge region to the other (5 mm steps), at every
+    pitch of the range; only those that hold."""
+    pitches = np.arange(pitch_low, pitch_high + 1e-9, pitch_step)
+    along = np.linspace(0.0, 0.03, 7)
+    up = np.linspace(-0.015, 0.015, 7)
+    p, a, u = (x.ravel() for x in np.meshgrid(pitches, along, up, indexing="ij"))
+    kept = holds(p, a, u)
+    return GripTable(p[kept], a[kept], u[kept], face_cover(p[kept], a[kept], u[kept]))

@@ -77,6 +77,6 @@ def reference_candidate(arm: Arm, transfer: Transfer, reference, index: int
     grip = Grip(float(offset @ d), float(offset @ u))
     candidate = Candidate(float(grasp[3]), float(release[3]), grip, grasp, release, q_pick,
                           q_place, legs_pick[-1], legs_place[-1], 0.0,
-                          float(face_cover(grasp[3], grip)), reference=True)
+                          float(face_cover(grasp[3], grip.along, grip.up)), reference=True)
     return (candidate, legs_pick, legs_place), ""
 

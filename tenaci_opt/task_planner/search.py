@@ -172,20 +172,27 @@ class _Search:
         name = intent.cube.name
         current = tuple(float(v) for v in objects[name].position[:2])
         best, misses = None, []
-        for sequence in rotation_sequences(objects[name].red, intent.goal):
-            if not sequence and math.dist(current, intent.finish) < 1e-6:
-                return [], objects
-            found = self._sequence(objects, intent, sequence, first_index, misses)
-            if found is not None and (best is None or _own_time(found[0]) < _own_time(best[0])):
-                best = found
+        sequences = rotation_sequences(objects[name].red, intent.goal)
+        if not sequences[0] and math.dist(current, intent.finish) < 1e-6:
+            return [], objects
+        for roomy in (True, False):  # transfers with room to spare, where they exist
+            for sequence in sequences:
+                found = self._sequence(objects, intent, sequence, first_index, misses, roomy)
+                if found is not None and (best is None
+                                          or _own_time(found[0]) < _own_time(best[0])):
+                    best = found
+            if best is not None:
+                break
         if best is None:
             raise TaskInfeasibleError(_refusal(intent, misses))
         return best
 
-    def _sequence(self, objects, intent: _Intent, sequence, index: int, misses: list):
+    def _sequence(self, objects, intent: _Intent, sequence, index: int, misses: list,
+                  roomy: bool):
         """Transfers for one rotation sequence (or a plain move): each rotation in place (the
         last one on the way to the finish), or where that is blocked at a free site, and the
-        cube then carried on; None when nothing works."""
+        cube then carried on (with `roomy`, only transfers with room to spare); None when
+        nothing works."""
         name = intent.cube.name
 
         def attempt(objects, site, turn, red_after, action, steps):
@@ -193,6 +200,8 @@ class _Search:
             checked, note = self.checked(transfer, index + len(steps))
             if not checked.clear:
                 misses.append((transfer, checked))
+                return None
+            if roomy and not checked.roomy:
                 return None
             return {**objects, name: transfer.place}, [*steps, Step(transfer, checked, note)]
 

@@ -1,7 +1,7 @@
 """Free sites: spots on the board where a cube can be put down to be rotated, clear of every
-holder and cube with room for the open fingers, where the arm reaches a cube on the board
-both facing down and facing straight (a rotation needs the one at its grasp and the other at
-its release)."""
+holder and cube with room for the open fingers; first those where the arm reaches a cube on
+the board both facing down and facing straight (a rotation needs something like the one at
+its grasp and the other at its release)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from ..scene import Scene
 GRID = 0.025  # m: the plate's holes
 REACH = (0.12, 0.26)  # m from joint 1
 ROOM = 0.06  # m from a free site's centre to any object's box: the open fingers' half span
-NEAREST = 4  # free sites tried per rotation, nearest to where the cube is and goes first
+NEAREST = 6  # free sites tried per rotation
 _ON_THE_BOARD = -0.005  # m: the reference's grasp heights are for a cube in a holder
 
 
@@ -39,10 +39,12 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
     for x, y in reserved:
         keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= ROOM + 0.0145
     cells = cells[keep]
+    both = np.ones(len(cells), dtype=bool)
     for approach in (FACING_DOWN, FACING_STRAIGHT):
         poses = np.column_stack([cells, np.full(len(cells), approach.grip_z + _ON_THE_BOARD),
                                  np.full(len(cells), approach.pitch)])
-        cells = cells[arm.ik_first_valid(poses).valid] if len(cells) else cells
+        both &= arm.ik_first_valid(poses).valid if len(cells) else both
     detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
               + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
-    return [(float(x), float(y)) for x, y in cells[np.argsort(detour, kind="stable")][:NEAREST]]
+    order = np.lexsort((detour, ~both))  # where both grips reach first, then the shortest detour
+    return [(float(x), float(y)) for x, y in cells[order][:NEAREST]]
