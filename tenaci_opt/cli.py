@@ -59,6 +59,14 @@ def _summary(plan, label: str) -> str:
                                  f"{d['clearance']['margin_m'] * 1000:.1f} mm)",
                                  "min_clearance_in_transit")):
             lines.append(f"{label_text}: {_clearance_text(d['clearance'][key])}")
+    searched = plan.settings.get("task_planner")
+    if searched:
+        rows = searched["transfers"]
+        kept = sum(row["reference"].startswith("taken") for row in rows)
+        free = sum(row["action"] == "rotate at a free site" for row in rows)
+        lines.append(f"task planner: {len(rows)} transfers (cubes in the order "
+                     f"{', '.join(searched['order'])}) in {searched['planning_s']:.2f} s; "
+                     f"{free} rotated at a free site; the reference's stops kept for {kept}")
     optimiser = plan.settings.get("optimiser")
     if optimiser:
         motions = optimiser["motions"]

@@ -13,7 +13,7 @@ from .planners.base import Planner
 from .program.task_file import load_task
 from .program.tasks import Program, build_program, task_scene
 from .scene import Scene
-from .task_planner.search import TaskInfeasibleError, choose_stops
+from .task_planner.search import choose_stops
 from .task_planner.waypoints import stops_waypoints
 from .verify import verify_plan
 
@@ -30,7 +30,7 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
     """Plan a task file with the named planner (or this planner) and verify the result (the
     set-point period and the clearance margin default to the planner's). A planner that
     `searches_stops` gets the cube tasks' stops from the task planner instead of the
-    reference's program."""
+    reference's program, which refuses a task no candidate can do (`TaskInfeasibleError`)."""
     planner_impl = get_planner(planner) if isinstance(planner, str) else planner
     period = planner_impl.default_period if period is None else period
     margin = planner_impl.default_margin if margin is None else margin
@@ -41,12 +41,7 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
                 "robot": arm.name, "servo_offsets": list(arm.servos.offsets), "margin_m": margin}
     waypoints, stops = program.waypoints, None
     if getattr(planner_impl, "searches_stops", False):
-        try:
-            stops = choose_stops(task, arm, scene)
-        except TaskInfeasibleError as exc:
-            # the search's candidate families do not cover every layout yet: the reference's
-            # stops go to the planner, which turns those in contact, and the plan says why
-            settings["task_planner"] = {"refused": str(exc)}
+        stops = choose_stops(task, arm, scene)  # TaskInfeasibleError: nothing can do it
     if stops is not None:
         waypoints = stops_waypoints(arm, stops, task.avoidance_bounce)
         settings["task_planner"] = stops.to_dict()

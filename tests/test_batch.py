@@ -6,14 +6,13 @@ import csv
 import pytest
 
 from tenaci_opt.atomic_io import OutputError
-from tenaci_opt.batch.layouts import SCENE, SPACING, generate_layouts, layout_text
+from tenaci_opt.batch.layouts import SPACING, generate_layouts
 from tenaci_opt.batch.rows import COLUMNS, read_summary
 from tenaci_opt.batch.runner import SchedulerError, run_batch
 from tenaci_opt.cli import main
-from tenaci_opt.planners.base import PlanningProblem
-from tenaci_opt.planners.optimised import OptimisedPlanner
+from tenaci_opt.errors import InvalidInputError
 from tenaci_opt.program.task_file import load_task
-from tenaci_opt.program.tasks import build_program, task_scene
+from tenaci_opt.program.tasks import build_program
 
 from .conftest import REPO
 
@@ -36,25 +35,21 @@ def test_generated_layouts_are_reachable_spread_and_reproducible(layouts, arm, t
             assert all(round(v / 0.025, 6).is_integer() for v in a)  # on the grid
             for b in places[i + 1:]:
                 assert ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5 >= SPACING - 1e-9
-        program = build_program(task, arm)  # every cube reachable
-        problem = PlanningProblem(arm, program.waypoints, scene=task_scene(task))
-        assert OptimisedPlanner().stops_left_in_contact(problem) == {}
+        build_program(task, arm)  # every cube reachable
     again = generate_layouts(2, seed=7, folder=tmp_path)
     assert [p.read_text() for p in again] == [p.read_text() for p in layouts[:2]]
     assert generate_layouts(1, seed=8, folder=tmp_path)[0].read_text() != layouts[0].read_text()
 
 
-def test_a_rotation_that_places_its_cube_on_a_neighbour_is_found(arm, tmp_path):
-    """Cube 1's rotation in place puts it down with the fingers level, reaching back toward
-    the base: into cube 2, 79 mm nearer the base (seed 1's layout 3, generated before the
-    check)."""
-    path = tmp_path / "rotate.toml"
-    path.write_text(layout_text("rotate", [(-0.15, 0.2), (-0.125, 0.125), (-0.2, 0.125)],
-                                ["down", "back", "down"], [], "a neighbour in the way", SCENE))
-    task = load_task(path)
-    problem = PlanningProblem(arm, build_program(task, arm).waypoints, scene=task_scene(task))
-    left = OptimisedPlanner().stops_left_in_contact(problem)
-    assert "cube 1 rotate place" in left and "cube 2" in left["cube 1 rotate place"]
+def test_layouts_of_one_kind_draw_the_same_places(tmp_path):
+    """Forcing the kind keeps each layout's places: layout i of a seed is the same board."""
+    mixed = load_task(generate_layouts(3, seed=7, folder=tmp_path / "mixed")[2])
+    stacks = load_task(generate_layouts(3, seed=7, folder=tmp_path / "stacks", kind="stack")[2])
+    assert stacks.kind == "stack"
+    if mixed.kind == "stack":
+        assert [c.start for c in mixed.cubes] == [c.start for c in stacks.cubes]
+    with pytest.raises(InvalidInputError, match="allowed"):
+        generate_layouts(1, seed=7, folder=tmp_path, kind="juggle")
 
 
 def rows_by_problem(result):

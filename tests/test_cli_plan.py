@@ -141,6 +141,28 @@ def test_plan_solves_as_many_motions_at_once_as_asked(tmp_path, capsys):
         assert info.value.code == 2 and "--threads" in capsys.readouterr().err
 
 
+def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsys):
+    from .test_task_planner import BOXED_SCENE
+
+    (tmp_path / "boxed.toml").write_text(BOXED_SCENE)
+    task = tmp_path / "task.toml"
+    task.write_text('kind = "move"\nscene = "boxed.toml"\n[[cubes]]\nstart = [0.15, 0.1]\n'
+                    'finish = [0.0, 0.2]\n')
+    out = tmp_path / "plan.json"
+    code, stdout, err = run(capsys, "plan", str(task), "--planner", "optimised", "--out",
+                            str(out))
+    assert code == 2 and not out.exists() and stdout == ""
+    assert err.count("\n") == 1 and "'cube 1' (cubes[0])" in err and "nearest miss" in err
+
+
+def test_the_summary_says_what_the_task_planner_chose(planned):
+    from tenaci_opt.cli import _summary
+
+    text = _summary(planned(REPO / "tasks" / "2a-demo-day.toml", "optimised").plan, "2a")
+    assert "task planner: 3 transfers (cubes in the order cube 1, cube 2, cube 3)" in text
+    assert "the reference's stops kept for" in text
+
+
 def test_show_compares_two_plans(tmp_path, capsys):
     first, second = tmp_path / "a.json", tmp_path / "b.json"
     run(capsys, "plan", TASK_2A, "--out", str(first))

@@ -543,11 +543,13 @@ def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
     inset the knots keep: the bound there is the stop itself, and between the knots the
     cubics' control points hold it (with the knots alone it passed by 2.6 mrad, with the
     halfway points too by 0.15 mrad on another layout)."""
-    from tenaci_opt.pipeline import plan_task
-
     from .conftest import DATA
 
-    plan = plan_task(DATA / "stack-near-joint-limit.toml", "optimised", arm).plan
+    t = load_task(DATA / "stack-near-joint-limit.toml")  # the reference program's stops
+    scene, planner = task_scene(t), OptimisedPlanner()
+    plan = planner.plan(PlanningProblem(arm, build_program(t, arm).waypoints,
+                                        planner.default_period, scene=scene))
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=planner.default_margin))
     position = plan.verification.details["limits"]["position"]
     assert position["passed"] and position["excess_rad"] == 0.0
     ends = [stage.q[-1] for stage in plan.stages]

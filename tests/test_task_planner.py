@@ -11,6 +11,7 @@ from tenaci_opt.program.task_file import load_task
 from tenaci_opt.task_planner.grip import face_cover, holds, tcp_for_centre
 from tenaci_opt.task_planner.placement import placement_error, released_pose
 from tenaci_opt.task_planner.search import TaskInfeasibleError, choose_stops, rotation_sequences
+from tenaci_opt.task_planner.transfer import MAX_TILT, RELEASE_GAP
 
 from .conftest import REPO
 
@@ -51,9 +52,10 @@ def test_the_reference_grips_cover_the_faces_they_hold():
 
 @pytest.mark.parametrize("name", CUBE_TASKS)
 def test_every_release_lands_the_cube_upright_on_its_place(arm, searched, name):
-    """Held as grasped and let go at the release, each cube is at its place (to a micron),
-    upright, 0.5 mm above its support, with the red face the transfer says; where the
-    reference's own stop is taken, within the placement tolerances."""
+    """Held as grasped and let go at the release, each cube is where the transfer lets it go
+    (to a micron): over its place, upright or leaning at most MAX_TILT, its lowest edge
+    0.5 mm above its support, with the red face the transfer says; where the reference's own
+    stop is taken, within the placement tolerances."""
     stops = searched(name)
     assert stops.steps
     for step, taken in zip(stops.steps, stops.chosen, strict=True):
@@ -61,8 +63,11 @@ def test_every_release_lands_the_cube_upright_on_its_place(arm, searched, name):
         released = released_pose(arm, t.pick.pose, taken.q_pick, taken.q_place)
         assert placement_error(t, released) is None
         if not taken.reference:
-            np.testing.assert_allclose(released[:3, 3], t.place.position, atol=1e-6)
-        assert abs(abs(released[2, :3]).max() - 1.0) < 1e-9  # one cube axis stays vertical
+            np.testing.assert_allclose(released[:3, 3], t.released.position, atol=1e-6)
+            lean = math.acos(min(1.0, abs(released[2, :3]).max()))
+            assert lean == pytest.approx(abs(t.tilt), abs=1e-6) and abs(t.tilt) <= MAX_TILT
+            assert t.released.aabb()[0][2] == pytest.approx(t.place.aabb()[0][2] + RELEASE_GAP,
+                                                            abs=1e-12)
         if t.turn == 0:
             assert t.red_after == t.pick.red
         else:
@@ -117,9 +122,9 @@ def test_the_plan_records_the_choice_and_the_reference_s_fate(planned):
     assert report["order"] == ["cube 1", "cube 2", "cube 3"]
     rows = report["transfers"]
     assert len(rows) == 3 and all(row["clear"] >= 1 for row in rows)
-    assert all(row["reference"] for row in rows)
     assert any(row["reference"].startswith("taken") for row in rows)
-    assert any("tilted" in row["reference"] for row in rows)  # the reference's own release
+    reasons = ("taken", "lets", "not clear", "legs", "differently", "faster", "not checked")
+    assert all(any(word in row["reference"] for word in reasons) for row in rows)
     assert result.plan.verification.passed, result.plan.verification.summary
 
 
@@ -177,3 +182,187 @@ def test_a_boxed_in_cube_is_refused_with_its_nearest_miss(arm, tmp_path):
     assert "\n" not in message
     assert "'trapped' (cubes[0])" in message and "nearest miss" in message
     assert "wall" in message  # what touched
+
+
+def released_cubes(plan, arm, scene):
+    """(cube name, pose (4, 4) as the fingers let it go, the world then) per release."""
+    from tenaci_opt.robot_geometry import body_frames
+    from tenaci_opt.verify.events import replay
+
+    contexts, events = replay(plan, arm, scene)
+    out = []
+    for event in events:
+        if event.kind == "release":
+            k = event.stage
+            carried = contexts[k].attachment
+            link5 = body_frames(arm, plan.stages[k].q[-1], 0.0).frames["link5"]
+            out.append((event.obj, link5 @ carried.T_link5_object, contexts[k].objects))
+    return out, contexts
+
+
+def test_the_demo_day_stack_is_built(arm, planned):
+    """2c with the optimiser: each cube is let go over the stack's place within 2 mm, at most
+    1.2 mm above what it lands on, leaning 0.1 rad at most; the stack stands three high with
+    every red face away from the robot."""
+    from tenaci_opt.program.world import support_height
+    from tenaci_opt.scene import CUBE_SIZE
+
+    result = planned(REPO / "tasks" / "2c-demo-day.toml", "optimised")
+    plan, scene = result.plan, result.scene
+    assert plan.verification.passed, plan.verification.summary
+    assert plan.settings["optimiser"]["fallbacks"] == 0
+    releases, contexts = released_cubes(plan, arm, scene)
+    place = np.array([0.15, 0.0])
+    on_stack = [r for r in releases if np.linalg.norm(r[1][:2, 3] - place) < 0.002]
+    assert [name for name, _, _ in on_stack] == ["cube 1", "cube 2", "cube 3"]
+    for level, (name, pose, world) in enumerate(on_stack):
+        others = [o for o in world if o.name != name]
+        top = support_height(others, *pose[:2, 3], scene.holder.floor, scene.holder.inner)
+        assert top == pytest.approx(scene.holder.floor + level * CUBE_SIZE, abs=1e-6)
+        half = CUBE_SIZE / 2
+        corners = np.array([[x, y, z, 1] for x in (-half, half) for y in (-half, half)
+                            for z in (-half, half)])
+        lowest = (pose @ corners.T)[2].min()
+        assert 0 <= lowest - top <= 0.0012
+        assert math.acos(min(1.0, abs(pose[2, :3]).max())) <= MAX_TILT + 1e-9
+    final = {o.name: o for o in contexts[-1].objects}
+    faces = red_faces(plan, arm, scene)
+    for level, name in enumerate(["cube 1", "cube 2", "cube 3"]):
+        cube = final[name]
+        np.testing.assert_allclose(cube.position[:2], place, atol=0.002)
+        assert cube.position[2] == pytest.approx(scene.holder.floor + (level + 0.5) * CUBE_SIZE,
+                                                 abs=1e-6)
+        assert faces[name] == "front"
+
+
+def red_faces(plan, arm, scene) -> dict[str, str]:
+    """Where each cube's red face points at the end, followed through the plan's grasps and
+    releases (the cube turns with link5 in between)."""
+    from tenaci_opt.robot_geometry import body_frames
+    from tenaci_opt.verify.events import replay
+
+    normals = {"front": [1, 0, 0], "back": [-1, 0, 0], "up": [0, 0, 1], "down": [0, 0, -1]}
+    red = {o.name: o.pose[:3, :3] @ np.array(normals[o.red], float)
+           for o in scene.objects if o.kind == "cube"}
+    _, events = replay(plan, arm, scene)
+    held = {}
+    for event in events:
+        link5 = body_frames(arm, plan.stages[event.stage].q[-1], 0.0).frames["link5"][:3, :3]
+        if event.kind == "grasp":
+            held[event.obj] = link5.T @ red[event.obj]
+        elif event.kind == "release":
+            red[event.obj] = link5 @ held.pop(event.obj)
+    final = {o.name: o for o in replay(plan, arm, scene)[0][-1].objects}
+    out = {}
+    for name, normal in red.items():
+        radial = np.append(final[name].position[:2] / np.linalg.norm(final[name].position[:2]),
+                           0.0)
+        directions = {"front": radial, "back": -radial, "up": np.array([0, 0, 1.0]),
+                      "down": np.array([0, 0, -1.0])}
+        out[name] = max(directions, key=lambda face: float(directions[face] @ normal))
+    return out
+
+
+def test_a_rotation_with_a_finish_turns_on_the_way(arm, tmp_path):
+    """A rotate task whose cube has a finish: its one rotation is the move there."""
+    task = tmp_path / "rotate.toml"
+    task.write_text(f'kind = "rotate"\nscene = "{REPO / "scenes" / "coursework.toml"}"\n'
+                    '[[cubes]]\nstart = [0.15, 0.1]\nred = "back"\nfinish = [-0.1, 0.15]\n')
+    stops = choose_stops(load_task(task), arm)
+    (step,) = stops.steps
+    assert step.transfer.action == "rotate on the way" and step.transfer.red_after == "up"
+    np.testing.assert_allclose(step.transfer.place.position[:2], [-0.1, 0.15], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["2b-demo-day", "move-with-goal-faces"])
+def test_the_optimised_plan_leaves_every_cube_as_the_task_asks(arm, planned, name):
+    """Followed through the plan itself: each cube at its finish, red face as asked."""
+    result = planned(REPO / "tasks" / f"{name}.toml", "optimised")
+    assert result.plan.verification.passed, result.plan.verification.summary
+    task = load_task(REPO / "tasks" / f"{name}.toml")
+    faces = red_faces(result.plan, arm, result.scene)
+    _, contexts = released_cubes(result.plan, arm, result.scene)
+    final = {o.name: o for o in contexts[-1].objects}
+    for cube in task.cubes:
+        np.testing.assert_allclose(final[cube.name].position[:2], cube.finish or cube.start,
+                                   atol=0.002)
+        assert faces[cube.name] == (cube.goal or ("up" if task.kind == "rotate" else cube.red))
+
+
+def test_the_floor_is_measured_as_fcl_measures_it(arm):
+    """The candidates' board check (each solid's lowest point, in numpy) gives FCL's distances
+    to the board on random configurations, to FCL's own micron (FCL's board is a 5 cm slab:
+    a solid buried deeper than that is left out of the comparison)."""
+    import collections
+
+    from tenaci_opt.collision import CollisionWorld
+    from tenaci_opt.robot_geometry import BODY_NAMES
+    from tenaci_opt.task_planner.contacts import _floor_contacts, world_of
+
+    rng = np.random.default_rng(1)
+    q = rng.uniform(arm.limits.lower_array * 0.8, arm.limits.upper_array * 0.8, (3000, 4))
+    mine = _floor_contacts(world_of(arm, ()), q, 0.0, frozenset(), 0.002)
+    everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
+    theirs = CollisionWorld(arm, (), near=0.003).clearance(
+        q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts
+    deep = {k for k, _, _, d in mine if d < -0.04}
+    assert len(deep) < len(q) / 2
+    ours = collections.defaultdict(list)
+    fcl_ones = collections.defaultdict(list)
+    for k, body, _, d in mine:
+        if k not in deep:
+            ours[k, body].append(d)
+    for k, body, obj, d in theirs:
+        if obj == "floor" and k not in deep:
+            fcl_ones[k, body].append(d)
+    assert ours.keys() == fcl_ones.keys() and len(ours) > 100
+    for key, found in ours.items():
+        assert sorted(found) == pytest.approx(sorted(fcl_ones[key]), abs=1e-6)
+
+
+HARD = sorted((REPO / "tests" / "data").glob("hard-*.toml"))
+
+
+@pytest.mark.parametrize("path", HARD, ids=[p.stem for p in HARD])
+def test_a_hard_generated_layout_plans_clean(arm, path):
+    """Layouts from the benchmark's draws that the reference program's stops could not do
+    (or the first search could not): planned, verified with no fallback, every cube at its
+    finish with its red face as asked."""
+    from tenaci_opt.pipeline import plan_task
+
+    task = load_task(path)
+    result = plan_task(path, "optimised", arm)
+    plan = result.plan
+    assert plan.verification.passed, plan.verification.summary
+    assert plan.settings["optimiser"]["fallbacks"] == 0
+    faces = red_faces(plan, arm, result.scene)
+    _, contexts = released_cubes(plan, arm, result.scene)
+    final = {o.name: o for o in contexts[-1].objects}
+    goal = {"rotate": "up", "stack": "front"}
+    for cube in task.cubes:
+        finish = task.cubes[0].finish if task.kind == "stack" else (cube.finish or cube.start)
+        np.testing.assert_allclose(final[cube.name].position[:2], finish, atol=0.002)
+        assert faces[cube.name] == (cube.goal or goal.get(task.kind, cube.red))
+
+
+def test_a_stack_whose_order_is_blocked_is_built_in_another(arm, monkeypatch):
+    """The stack's orders are searched: with the task's first cube made impossible to put at
+    the bottom (standing in for a layout where its place there touches), another order is
+    taken and the stack still gets all three."""
+    from tenaci_opt.task_planner import search
+
+    path = REPO / "tests" / "data" / "hard-stack-34-10.toml"
+    searched = search._Search.cube_steps
+
+    def blocked_at_the_bottom(self, objects, intent, first_index):
+        if intent.cube.name == "cube 1" and first_index == 0:
+            raise TaskInfeasibleError("cube 'cube 1': blocked at the bottom of the stack")
+        return searched(self, objects, intent, first_index)
+
+    monkeypatch.setattr(search._Search, "cube_steps", blocked_at_the_bottom)
+    stops = choose_stops(load_task(path), arm)
+    assert stops.order[0] != "cube 1" and sorted(stops.order) == ["cube 1", "cube 2", "cube 3"]
+    place = load_task(path).cubes[0].finish
+    levels = sorted(o.position[2] for o in stops.final if o.kind == "cube"
+                    and np.linalg.norm(o.position[:2] - place) < 1e-9)
+    assert len(levels) == 3 and np.allclose(np.diff(levels), 0.025)

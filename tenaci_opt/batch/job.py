@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigFileError, TenaciError, UnreachableError
+from ..task_planner.search import TaskInfeasibleError
 from .rows import Row
 
 
@@ -53,6 +54,8 @@ def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobR
                   plan_file=plan_file_name(name, planner))
     except UnreachableError as exc:
         row = _failed(name, kind, planner, "unreachable", exc, started)
+    except TaskInfeasibleError as exc:
+        row = _failed(name, kind, planner, "infeasible", exc, started)
     except ConfigFileError as exc:
         row = _failed(name, kind, planner, "invalid-task", exc, started)
     except TenaciError as exc:

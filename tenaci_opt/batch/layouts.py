@@ -1,9 +1,7 @@
-"""Random coursework layouts: three cubes on the plate's 25 mm grid, each start and finish in
-reach and clear of the others, red faces at random, the kind one of move, rotate, stack.
-The task program's grasps and releases must be clear of the scene too (as far as the
-optimiser can turn them): a rotation grips or places its cube with the fingers level, the
-fingers and the wrist reaching back toward the base over the next site, and a neighbour there
-would be in the way of any plan.
+"""Random coursework layouts, as a lab sets up the board: three cubes on the plate's 25 mm
+grid, each start and finish in reach (the reference program finds a grasp for every cube) and
+at least `SPACING` from the others, red faces at random, the kind one of move, rotate, stack.
+Nothing else is filtered: a layout the planners cannot do is a failure row, with its reason.
 
 Problem i of seed S depends on (S, i) only, so a batch of 10 is the first 10 of a batch of 100,
 and every machine generates the same files.
@@ -19,10 +17,8 @@ import numpy as np
 from ..arm import Arm
 from ..atomic_io import write_text_atomic
 from ..errors import InvalidInputError, UnreachableError
-from ..planners.base import PlanningProblem
-from ..planners.optimised import OptimisedPlanner
 from ..program.task_file import load_task
-from ..program.tasks import build_program, task_scene
+from ..program.tasks import build_program
 
 GRID = 0.025  # m, the plate's holes
 X_RANGE = (-0.2, 0.2)
@@ -64,42 +60,40 @@ def layout_text(kind: str, starts, reds, finishes, note: str, scene: Path = SCEN
     return "\n".join(lines)
 
 
-def _stops_in_contact(arm: Arm, waypoints, scene) -> dict[str, str]:
-    problem = PlanningProblem(arm, tuple(waypoints), scene=scene)
-    return OptimisedPlanner().stops_left_in_contact(problem)
-
-
 def generate_layouts(count: int, seed: int, folder: str | Path, arm: Arm | None = None,
-                     scene: str | Path = SCENE) -> list[Path]:
-    """Write `count` reachable layouts on `scene` as task files in `folder`; their paths."""
+                     scene: str | Path = SCENE, kind: str | None = None) -> list[Path]:
+    """Write `count` reachable layouts on `scene` as task files in `folder` (all of `kind`,
+    or each of a kind drawn at random); their paths."""
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise InvalidInputError(f"--generate {count!r}: the number of layouts, 1 or more")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InvalidInputError(f"--seed {seed!r}: a whole number >= 0")
+    if kind is not None and kind not in KINDS:
+        raise InvalidInputError(f"layout kind {kind!r}; allowed: {list(KINDS)}")
     arm = arm or Arm.default()
     folder = Path(folder)
     cells = _cells()
     paths = []
     for i in range(count):
         rng = np.random.default_rng([seed, i])
-        kind = KINDS[rng.integers(len(KINDS))]
-        path = folder / f"layout-{seed}-{i:04d}.toml"
+        drawn = KINDS[rng.integers(len(KINDS))]
+        this_kind = kind or drawn
+        path = folder / (f"layout-{seed}-{i:04d}.toml" if kind is None
+                         else f"layout-{kind}-{seed}-{i:04d}.toml")
         for _ in range(ATTEMPTS):
             places = _spread(rng, cells, 6)
             starts, finishes = places[:3], places[3:]
-            faces = START_FACES if kind != "move" else (*START_FACES, "up")
+            faces = START_FACES if this_kind != "move" else (*START_FACES, "up")
             reds = [faces[rng.integers(len(faces))] for _ in range(3)]
-            text = layout_text(kind, starts, reds, finishes,
-                               f"generated layout {i} of seed {seed}: {kind}",
+            text = layout_text(this_kind, starts, reds, finishes,
+                               f"generated layout {i} of seed {seed}: {this_kind}",
                                Path(scene).resolve())
             write_text_atomic(path, text)
             try:  # reachable: the task program finds a grasp for every cube
-                task = load_task(path)
-                program = build_program(task, arm)
+                build_program(load_task(path), arm)
+                break
             except UnreachableError:
                 continue
-            if not _stops_in_contact(arm, program.waypoints, task_scene(task)):
-                break
         else:
             raise InvalidInputError(f"layout {i} of seed {seed}: no reachable layout found")
         paths.append(path)

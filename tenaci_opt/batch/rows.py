@@ -14,7 +14,8 @@ import numpy as np
 
 from ..atomic_io import write_text_atomic
 
-STATUSES = ("ok", "verify-failed", "unreachable", "invalid-task", "error", "crash")
+STATUSES = ("ok", "verify-failed", "unreachable", "infeasible", "invalid-task", "error",
+            "crash")
 
 
 @dataclass(frozen=True)

@@ -201,13 +201,6 @@ class OptimisedPlanner:
                 break
         return waypoints, [moved[i] for i in sorted(moved)]
 
-    def stops_left_in_contact(self, problem: PlanningProblem) -> dict[str, str]:
-        """{stop name: "body with object, -x.x mm"} for the grasps and releases still in
-        contact once turned as far as they may be: motions no path can mend."""
-        waypoints, _ = self._clear_stops(problem)
-        touching, _ = self._touching(problem.arm, waypoints, problem.scene)
-        return {waypoints[i].name: was for i, was in touching.items()}
-
     def _touching(self, arm, waypoints, scene) -> tuple[dict[int, str], dict[int, list]]:
         """The gripper events (grasps, releases) in contact, and each one's stage contexts
         (the motion that reaches it and the one that leaves)."""

@@ -31,14 +31,16 @@ from .contacts import (
     world_of,
 )
 from .estimate import rest_to_rest, travel_bound
-from .grip import Grip, grip_table, tcp_for_centre
+from .grip import GRIP_STEP, Grip, GripTable, face_cover, grip_table, holds, tcp_for_centre
 from .transfer import Transfer, radial_frame
 
 PITCH_STEP = 0.05  # rad between the grasp pitches tried
 PITCH_RANGE = (-math.pi / 2 - 0.6, 0.6)  # rad: past facing down (towards the base) to up
-LEG_HEIGHTS = (0.0, 0.01, 0.02, 0.03)  # m above a stop: the optimiser's vertical legs
+LEG_HEIGHTS = (0.0, 0.015, 0.03)  # m above a stop: the optimiser's vertical legs
 BATCH = 24  # candidates checked at once
-ENOUGH = 6  # clear candidates kept per transfer for the ranking
+ENOUGH = 4  # clear candidates kept per transfer for the ranking
+REFINE = 0.002  # m: a transfer with nothing clear is searched more finely about misses this near
+NEAR_MISSES = 4  # ... about this many of them
 FIRST_BACKWARD_BRANCH = BRANCH_NAMES.index("backward elbow-up")
 
 
@@ -134,15 +136,17 @@ class Pool:
                          float(self.seconds[i]), float(self.cover[i]))
 
 
-def enumerate_candidates(arm: Arm, transfer: Transfer) -> Pool:
-    """Every reachable candidate, in order of the bound of its own time."""
-    table = grip_table(*PITCH_RANGE, PITCH_STEP)
-    place_pitch = table.pitch + transfer.turn
+def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None = None) -> Pool:
+    """Every reachable candidate of the grips in `table` (default: the whole `grip_table`),
+    in order of the bound of its own time."""
+    table = table or grip_table(*PITCH_RANGE, PITCH_STEP)
+    turn = transfer.turn + transfer.tilt
+    place_pitch = table.pitch + turn
     rows = np.flatnonzero((place_pitch >= PITCH_RANGE[0] - 1e-9)
                           & (place_pitch <= PITCH_RANGE[1] + 1e-9))
     pitch, along, up = table.pitch[rows], table.along[rows], table.up[rows]
     picks = _tool_poses(transfer.pick.position, pitch, along, up)
-    places = _tool_poses(transfer.place.position, pitch + transfer.turn, along, up)
+    places = _tool_poses(transfer.released.position, pitch + turn, along, up)
     legs_pick = legs_above(arm, picks).swapaxes(0, 1)
     legs_place = legs_above(arm, places).swapaxes(0, 1)
     ok = np.all(np.isfinite(legs_pick), axis=(1, 2)) & np.all(np.isfinite(legs_place),
@@ -150,7 +154,7 @@ def enumerate_candidates(arm: Arm, transfer: Transfer) -> Pool:
     bound = travel_bound(arm.limits, legs_pick[:, 0], legs_place[:, 0])
     cover = table.cover[rows]
     order = np.flatnonzero(ok)[np.lexsort((-cover[ok], np.round(bound[ok], 3)))]
-    return Pool(pitch[order], along[order], up[order], cover[order], transfer.turn,
+    return Pool(pitch[order], along[order], up[order], cover[order], turn,
                 picks[order], places[order], legs_pick[order], legs_place[order],
                 bound[order])
 
@@ -179,12 +183,12 @@ def phases(arm: Arm, transfer: Transfer) -> list[Phase]:
     every = tuple(range(len(LEG_HEIGHTS)))
     before, after = world_of(arm, transfer.before), world_of(arm, transfer.after)
     rows = [("pick", (0,), held, before, at_pick, "closing at the grasp"),
-            ("place", (0,), held, world_of(arm, (*transfer.during, transfer.place)), at_place,
-             "at the release")]
+            ("place", (0,), held, world_of(arm, (*transfer.during, transfer.released)),
+             at_place, "at the release")]
     rows += [("pick", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
         transfer.pick, LEG_HEIGHTS[h]))), at_pick, "lifting the cube") for h in up]
     rows += [("place", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
-        transfer.place, LEG_HEIGHTS[h]))), at_place, "lowering the cube") for h in up]
+        transfer.released, LEG_HEIGHTS[h]))), at_place, "lowering the cube") for h in up]
     rows += [("pick", every, opened, before, at_pick, "coming down to the grasp"),
              ("pick", (0,), between, before, at_pick, "closing at the grasp"),
              ("place", (0,), between, after, at_place, "opening at the release"),
@@ -234,13 +238,27 @@ def cube_path_miss(transfer: Transfer) -> Miss | None:
     """The carried cube's own contacts along both legs (the same for every candidate)."""
     worst = None
     for source, supports, where in ((transfer.pick, transfer.supports_pick, "lifted"),
-                                    (transfer.place, transfer.supports_place, "lowered")):
+                                    (transfer.released, transfer.supports_place, "lowered")):
         for h in LEG_HEIGHTS:
             miss = object_miss(_cube_lifted(source, h), transfer.during, supports,
                                f"as it is {where}", body=f"carried {transfer.cube}")
             if miss is not None and (worst is None or miss.shortfall > worst.shortfall):
                 worst = miss
     return worst
+
+
+def around(candidates: list[Candidate]) -> GripTable:
+    """Finer grips about the nearest misses (the first `NEAR_MISSES`): their pitch and grip
+    point moved by half and two fifths of the table's steps, those that hold."""
+    rows = [(c.pitch_pick + dp, c.grip.along + da, c.grip.up + du)
+            for c in candidates[:NEAR_MISSES]
+            for dp in PITCH_STEP * np.array([-0.5, 0.0, 0.5])
+            for da in GRIP_STEP * np.array([-0.4, 0.0, 0.4])
+            for du in GRIP_STEP * np.array([-0.4, 0.0, 0.4])]
+    pitch, along, up = (np.array(v) for v in zip(*rows, strict=True))
+    kept = holds(pitch, along, up)
+    return GripTable(pitch[kept], along[kept], up[kept],
+                     face_cover(pitch[kept], along[kept], up[kept]))
 
 
 def clear_candidates(arm: Arm, transfer: Transfer,
@@ -252,6 +270,7 @@ def clear_candidates(arm: Arm, transfer: Transfer,
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
     roomy, tight, nearest, tried, reference_miss = [], [], None, 0, None
+    near_misses: list[tuple[float, Candidate]] = []  # (shortfall, candidate) within REFINE
 
     def record(candidate: Candidate, verdict: Verdict):
         nonlocal nearest, reference_miss
@@ -261,6 +280,8 @@ def clear_candidates(arm: Arm, transfer: Transfer,
             return
         if candidate.reference:
             reference_miss = miss
+        elif miss.shortfall < REFINE:
+            near_misses.append((miss.shortfall, candidate))
         if nearest is None or miss.shortfall < nearest.shortfall:
             nearest = miss
 
@@ -278,6 +299,13 @@ def clear_candidates(arm: Arm, transfer: Transfer,
                          pool.legs_place[batch.start:batch.stop])
         for i, verdict in zip(batch, verdicts, strict=True):
             record(pool.candidate(i), verdict)
+    if not roomy and not tight and near_misses:
+        near_misses.sort(key=lambda item: item[0])
+        refined = enumerate_candidates(arm, transfer, around([c for _, c in near_misses]))
+        tried += len(refined)
+        if len(refined):
+            for i, verdict in enumerate(check(checks, refined.legs_pick, refined.legs_place)):
+                record(refined.candidate(i), verdict)
     clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place))
              for c in (roomy or tight)[:ENOUGH + 1]]
     clear.sort(key=lambda c: c.rank)

@@ -16,15 +16,17 @@ import numpy as np
 
 from ..arm import Arm
 from ..collision import FLOOR, CollisionWorld, robot_solids, static_solids
-from ..robot_geometry import GRIPPER_BODIES
+from ..robot_geometry import BODY_NAMES, GRIPPER_BODIES, body_primitives
 from ..scene import SceneObject
 
 CONTACT_TOLERANCE = 0.001  # m of penetration allowed between an object and its support
-AT_STOP = 0.0001  # m from everything else at the stop itself
+AT_STOP = 1e-5  # m from everything else at the stop itself: not touching, as the verification
 LEG_BUFFER = 0.0005  # m from everything else along a stop's legs
 ROOMY = 0.002  # m: what the optimiser's lean (5% of a 30 mm leg, in x and y) can use up
-_NEAR = 0.003  # m: the collision world reports exactly below this
+_NEAR = ROOMY  # m: the collision world reports exactly below this
 _ROBOT = robot_solids()  # the built-in boxes, as the verification checks them
+_PRIMITIVES = [p for primitives in body_primitives().values() for p in primitives]
+_OFF_THE_FLOOR = frozenset((body, "floor") for body in BODY_NAMES)  # `_floor_contacts` does it
 
 
 @dataclass(frozen=True)
@@ -57,15 +59,38 @@ def world_of(arm: Arm, objects) -> CollisionWorld:
     return CollisionWorld(arm, objects, near=_NEAR, robot=_ROBOT)
 
 
+def _floor_contacts(world: CollisionWorld, q: np.ndarray, opening: float, allowed: frozenset,
+                    required: float) -> list[tuple[int, str, str, float]]:
+    """(sample, body, "floor", height) for each solid of the arm whose lowest point is below
+    `required`: the board is the plane z = 0, so its distance is that height, exactly (a box's
+    lowest corner; a cylinder's lowest rim point), which FCL would compute pair by pair."""
+    _, poses = world.solid_poses(q, opening, None)
+    found = []
+    for solid, primitive, pose in zip(world.robot, _PRIMITIVES, poses, strict=True):
+        if (solid.body, "floor") in allowed:
+            continue
+        if primitive.kind == "box":
+            reach = np.abs(pose[:, 2, :3]) @ primitive.half_extents
+        else:
+            radius, height = primitive.size
+            axis_z = np.abs(pose[:, 2, 2])
+            reach = axis_z * height / 2 + radius * np.sqrt(np.maximum(1.0 - axis_z ** 2, 0.0))
+        lowest = pose[:, 2, 3] - reach
+        found += [(int(k), solid.body, "floor", float(lowest[k]))
+                  for k in np.flatnonzero(lowest < required)]
+    return found
+
+
 def arm_misses(world: CollisionWorld, q: np.ndarray, opening: float, where: str,
                allowed: frozenset = frozenset(), required: float = ROOMY
                ) -> list[Miss | None]:
     """Per configuration of q (n, 4): the worst contact the arm (no carried object) makes
     with the world closer than `required`, or None; `allowed` pairs are not checked."""
     q = np.atleast_2d(q)
-    found = world.clearance(q, opening, None, allowed, contact_below=required)
+    found = world.clearance(q, opening, None, allowed | _OFF_THE_FLOOR, contact_below=required)
+    contacts = [*found.contacts, *_floor_contacts(world, q, opening, allowed, required)]
     worst: list[Miss | None] = [None] * len(q)
-    for k, body, obj, distance in found.contacts:
+    for k, body, obj, distance in contacts:
         miss = Miss(body, obj, distance, required, where)
         if worst[k] is None or miss.shortfall > worst[k].shortfall:
             worst[k] = miss

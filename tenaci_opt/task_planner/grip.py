@@ -28,6 +28,7 @@ PAD_ALONG = (FINGER_X + _pad_lo[0] - tcp_from_link5()[0, 3], FINGER_X + _pad_hi[
              - tcp_from_link5()[0, 3])
 PAD_UP = (float(_pad_lo[2]), float(_pad_hi[2]))
 MIN_COVER = 0.4  # of a side face under the pads: less and the cube may turn in the grip
+GRIP_STEP = 0.005  # m between the grip points tried
 _FACE_SAMPLES = 9  # per side of the face, for its covered share
 
 
@@ -100,8 +101,8 @@ def grip_table(pitch_low: float, pitch_high: float, pitch_step: float) -> GripTa
     gripper and across the pad from one edge region to the other (5 mm steps), at every
     pitch of the range; only those that hold."""
     pitches = np.arange(pitch_low, pitch_high + 1e-9, pitch_step)
-    along = np.linspace(0.0, 0.03, 7)
-    up = np.linspace(-0.015, 0.015, 7)
+    along = np.arange(0.0, 0.03 + 1e-9, GRIP_STEP)
+    up = np.arange(-0.015, 0.015 + 1e-9, GRIP_STEP)
     p, a, u = (x.ravel() for x in np.meshgrid(pitches, along, up, indexing="ij"))
     kept = holds(p, a, u)
     return GripTable(p[kept], a[kept], u[kept], face_cover(p[kept], a[kept], u[kept]))

@@ -1,6 +1,6 @@
 """Where a grasp and a release put the cube, and whether the reference program's own stops
 for a transfer do what the task says: the cube let go within `PLACE_TOLERANCE` of its place,
-upright, and at most `MAX_DROP` above its support."""
+leaning `MAX_TILT` at most, its lowest corner at most `MAX_DROP` above its support."""
 
 from __future__ import annotations
 
@@ -11,13 +11,14 @@ import numpy as np
 from ..arm import Arm
 from ..errors import TenaciError
 from ..robot_geometry import body_frames
+from ..scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
+from .contacts import CONTACT_TOLERANCE
 from .grip import Grip, face_cover
-from .transfer import RELEASE_GAP, Transfer, radial_frame
+from .transfer import MAX_TILT, Transfer, radial_frame
 
 PLACE_TOLERANCE = 0.002  # m from the task's place, in x-y
 MAX_DROP = 0.0012  # m of fall at most when the fingers let go
-UPRIGHT = 0.03  # rad of tilt at most
 
 
 def _link5(arm: Arm, q: np.ndarray) -> np.ndarray:
@@ -32,19 +33,25 @@ def released_pose(arm: Arm, cube_pose: np.ndarray, q_pick: np.ndarray,
 
 
 def placement_error(transfer: Transfer, released: np.ndarray) -> str | None:
-    """Why a cube let go at `released` (4, 4) does not land where the transfer says, or None."""
+    """Why a cube let go at `released` (4, 4) does not land where the transfer says, or None:
+    off its place, leaning more than `MAX_TILT`, or its lowest corner more than `MAX_DROP`
+    above its support (or inside it)."""
     target = transfer.place.position
     off = float(np.linalg.norm(released[:2, 3] - target[:2]))
     tilt = math.acos(min(1.0, float(np.max(np.abs(released[2, :3])))))
-    drop = float(released[2, 3] - (target[2] - RELEASE_GAP))
+    half = CUBE_SIZE / 2
+    corners = np.array([[x, y, z, 1.0] for x in (-half, half) for y in (-half, half)
+                        for z in (-half, half)])
+    lowest = float(np.min((released @ corners.T)[2]))
+    drop = lowest - (transfer.place.position[2] - half)
     problems = []
     if off > PLACE_TOLERANCE:
         problems.append(f"{off * 1000:.1f} mm from its place")
-    if tilt > UPRIGHT:
+    if tilt > MAX_TILT + 1e-9:
         problems.append(f"tilted {math.degrees(tilt):.1f} degrees")
     if drop > MAX_DROP:
         problems.append(f"{drop * 1000:.1f} mm above its support")
-    elif drop < -RELEASE_GAP - 0.001:
+    elif drop < -CONTACT_TOLERANCE:
         problems.append(f"{-drop * 1000:.1f} mm inside its support")
     return f"lets {transfer.cube} go " + ", ".join(problems) if problems else None
 

@@ -32,10 +32,11 @@ from .candidates import Candidate, Checked, clear_candidates
 from .estimate import rest_to_rest
 from .placement import reference_candidate
 from .sites import free_sites
-from .transfer import RELEASE_GAP, Transfer, cube_resting
+from .transfer import MAX_TILT, Transfer, cube_resting
 
 TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,
                                "pick_straight_place_down": -math.pi / 2}
+TILTS = (0.0, MAX_TILT, -MAX_TILT)  # rad a cube leans as it is let go, in the order tried
 REFERENCE_PREFERENCE = 0.15  # of a step's estimate, its error at the 90th percentile
 
 
@@ -74,6 +75,7 @@ class TaskStops:
                 "to": [round(float(v), 4) for v in t.place.position[:2]],
                 "grasp_pitch": round(taken.pitch_pick, 4),
                 "release_pitch": round(taken.pitch_place, 4),
+                "release_tilt": round(t.tilt, 4),
                 "grip_mm": [round(taken.grip.along * 1000, 1), round(taken.grip.up * 1000, 1)],
                 "face_cover": round(taken.cover, 3),
                 "own_estimate_s": round(taken.seconds, 4),
@@ -143,18 +145,18 @@ class _Search:
     # -- one transfer -------------------------------------------------------------------
 
     def transfer(self, objects: dict[str, SceneObject], intent: _Intent, site, turn: float,
-                 red_after: str, action: str) -> Transfer:
+                 red_after: str, action: str, tilt: float = 0.0) -> Transfer:
         cube = objects[intent.cube.name]
         during = [o for o in objects.values() if o.name != cube.name]
         bottom = support_height(during, site[0], site[1], self.scene.holder.floor,
                                 self.scene.holder.inner)
-        place = cube_resting(cube, site[0], site[1], bottom + RELEASE_GAP, red_after)
+        place = cube_resting(cube, site[0], site[1], bottom, red_after)
         return Transfer(cube.name, intent.cube.field, action, turn, cube, place, red_after,
                         tuple(objects.values()), frozenset(supports(cube, objects.values())),
-                        frozenset(supports(place, during)))
+                        frozenset(supports(place, during)), tilt)
 
     def checked(self, transfer: Transfer, index: int) -> tuple[Checked, str]:
-        key = (transfer.cube, round(transfer.turn, 6),
+        key = (transfer.cube, round(transfer.turn, 6), round(transfer.tilt, 6),
                tuple(np.round(transfer.place.position, 5)),
                tuple((o.name, *np.round(o.position, 5)) for o in transfer.before))
         reference, note = reference_candidate(self.arm, transfer, self.reference, index)
@@ -175,9 +177,11 @@ class _Search:
         sequences = rotation_sequences(objects[name].red, intent.goal)
         if not sequences[0] and math.dist(current, intent.finish) < 1e-6:
             return [], objects
-        for roomy in (True, False):  # transfers with room to spare, where they exist
+        # transfers with room to spare where they exist; a first move to a free site last
+        for roomy, relocate in ((True, False), (False, False), (True, True), (False, True)):
             for sequence in sequences:
-                found = self._sequence(objects, intent, sequence, first_index, misses, roomy)
+                found = self._sequence(objects, intent, sequence, first_index, misses, roomy,
+                                       relocate)
                 if found is not None and (best is None
                                           or _own_time(found[0]) < _own_time(best[0])):
                     best = found
@@ -188,24 +192,27 @@ class _Search:
         return best
 
     def _sequence(self, objects, intent: _Intent, sequence, index: int, misses: list,
-                  roomy: bool):
+                  roomy: bool, relocate: bool):
         """Transfers for one rotation sequence (or a plain move): each rotation in place (the
         last one on the way to the finish), or where that is blocked at a free site, and the
-        cube then carried on (with `roomy`, only transfers with room to spare); None when
-        nothing works."""
+        cube then carried on; with `relocate`, the cube carried to a free site first and
+        turned from there. With `roomy`, only transfers with room to spare. None when nothing
+        works."""
         name = intent.cube.name
 
         def attempt(objects, site, turn, red_after, action, steps):
-            transfer = self.transfer(objects, intent, site, turn, red_after, action)
-            checked, note = self.checked(transfer, index + len(steps))
-            if not checked.clear:
-                misses.append((transfer, checked))
-                return None
-            if roomy and not checked.roomy:
+            for tilt in TILTS:  # upright first; leaning only where that is blocked
+                transfer = self.transfer(objects, intent, site, turn, red_after, action, tilt)
+                checked, note = self.checked(transfer, index + len(steps))
+                if not checked.clear:
+                    misses.append((transfer, checked))
+                elif checked.roomy or not roomy:
+                    break
+            else:
                 return None
             return {**objects, name: transfer.place}, [*steps, Step(transfer, checked, note)]
 
-        def extend(objects, k, steps):
+        def extend(objects, k, steps, moved=False):
             here = tuple(float(v) for v in objects[name].position[:2])
             at_finish = math.dist(here, intent.finish) < 1e-6
             if k == len(sequence):
@@ -223,8 +230,14 @@ class _Search:
                                  intent.finish)]
             for site, action in sites:
                 done = attempt(objects, site, TURN[sequence[k]], red_after, action, steps)
-                if done is not None and (found := extend(*done[:1], k + 1, done[1])):
+                if done is not None and (found := extend(done[0], k + 1, done[1], moved)):
                     return found
+            if relocate and k == 0 and not moved:
+                for site, _ in sites[1:]:
+                    done = attempt(objects, site, 0.0, objects[name].red, "move to a free site",
+                                   steps)
+                    if done is not None and (found := extend(done[0], 0, done[1], True)):
+                        return found
             return None
 
         return extend(objects, 0, [])

@@ -1,5 +1,10 @@
 """One transfer: a cube grasped where it stands and let go where it goes next, turned by a
-quarter turn about the fingers' axis or not at all; and the world around it."""
+quarter turn about the fingers' axis or not at all; and the world around it.
+
+A cube may be let go tilted by a little about the fingers' axis (`MAX_TILT`), its lowest edge
+`RELEASE_GAP` above its support, centred over its place: it lands on that edge and falls flat,
+its centre moving by half its side times (1 - cos + sin) of the tilt, 1.3 mm at 0.1 rad.
+"""
 
 from __future__ import annotations
 
@@ -12,14 +17,15 @@ from ..scene import CUBE_SIZE, SceneObject, radial_yaw
 from ..shapes import transform
 
 RELEASE_GAP = 0.0005  # m between the cube and its support when the fingers let go
+MAX_TILT = 0.1  # rad a cube may lean as it is let go
 
 
 @dataclass(frozen=True, eq=False)
 class Transfer:
-    """`cube` (its task field `field`) from `pick` to `place`, turned by `turn` rad (0 or a
-    quarter turn), its red face then `red_after`. `before`: the world's objects before the
-    grasp (the cube among them); `supports_pick` and `supports_place`: what the cube rests
-    on at either end (names, "floor" for the board)."""
+    """`cube` (its task field `field`) from `pick` to `place` (where it comes to rest),
+    turned by `turn` rad (0 or a quarter turn), its red face then `red_after`. `before`: the
+    world's objects before the grasp (the cube among them); `supports_pick` and
+    `supports_place`: what the cube rests on at either end (names, "floor" for the board)."""
 
     cube: str
     field: str
@@ -31,6 +37,18 @@ class Transfer:
     before: tuple[SceneObject, ...]
     supports_pick: frozenset[str]
     supports_place: frozenset[str]
+    tilt: float = 0.0  # rad the cube leans as it is let go (positive: as the pitch rises)
+
+    @property
+    def released(self) -> SceneObject:
+        """The cube as the fingers let it go: `place` (where it comes to rest) leaning by
+        `tilt` about its tangential axis, its lowest edge `RELEASE_GAP` above the support."""
+        half = CUBE_SIZE / 2
+        c, s = math.cos(self.tilt), math.sin(self.tilt)
+        lean = np.array([[c, 0.0, -s, 0.0], [0.0, 1.0, 0.0, 0.0], [s, 0.0, c, 0.0],
+                         [0.0, 0.0, 0.0, 1.0]])
+        rise = RELEASE_GAP + half * (c + abs(s) - 1.0)
+        return self.place.moved_to(transform((0.0, 0.0, rise)) @ self.place.pose @ lean)
 
     @property
     def during(self) -> tuple[SceneObject, ...]:

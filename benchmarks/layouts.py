@@ -1,0 +1,124 @@
+"""Layouts as a lab draws them: the optimised planner on generated boards, 100 of each kind
+(move, rotate, stack) with a fixed seed, every layout kept.
+
+    pip install -e . && python benchmarks/layouts.py [--count 100] [--seed 21] [--workers 2]
+
+Prints the share that plans verified with no fallback (each failure with its reason), the
+task planner's time per task (median, max, and its share of the whole plan's), and, on the
+layouts where the reference program's own stops touch nothing, the plan's motion time with
+the searched stops against the same planner given the reference's stops (the peer run, in
+the same process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from tenaci_opt.batch.layouts import KINDS, generate_layouts
+
+
+def one_layout(path: str) -> dict:
+    from tenaci_opt.arm import Arm
+    from tenaci_opt.errors import TenaciError
+    from tenaci_opt.optimise.solve import OptimiserSettings
+    from tenaci_opt.pipeline import plan_task
+    from tenaci_opt.planners.base import PlanningProblem
+    from tenaci_opt.planners.optimised import OptimisedPlanner
+    from tenaci_opt.program.task_file import load_task
+    from tenaci_opt.program.tasks import build_program, task_scene
+    from tenaci_opt.task_planner.search import choose_stops
+    from tenaci_opt.verify import verify_plan
+
+    arm = Arm.default()
+    planner = OptimisedPlanner(OptimiserSettings(threads=1))
+    task = load_task(path)
+    row = {"layout": Path(path).stem, "kind": task.kind}
+    started = time.perf_counter()
+    try:
+        choose_stops(task, arm)
+        row["search_s"] = time.perf_counter() - started
+    except TenaciError as exc:
+        row.update(search_s=time.perf_counter() - started, status="refused", reason=str(exc))
+    started = time.perf_counter()
+    try:
+        plan = plan_task(path, planner, arm).plan
+    except TenaciError as exc:
+        row.update(status=row.get("status", "error"), reason=row.get("reason", str(exc)))
+        return row
+    row["plan_s"] = time.perf_counter() - started
+    report = plan.settings["optimiser"]
+    fallbacks = report["fallbacks"]
+    if not plan.verification.passed:
+        row.update(status="failed", reason=plan.verification.summary)
+    elif fallbacks:
+        row.update(status="fallback", reason="; ".join(
+            m.get("reason", "") for m in report["motions"] if m["status"] == "fallback"))
+    else:
+        row["status"] = "ok"
+    row["duration"] = plan.duration
+    # the peer: the same planner given the reference program's stops, where none touches
+    scene = task_scene(task)
+    reference = planner.plan(PlanningProblem(arm, build_program(task, arm).waypoints,
+                                             planner.default_period, scene=scene))
+    reference = replace(reference, verification=verify_plan(reference, arm, scene,
+                                                            margin=planner.default_margin))
+    clean = reference.verification.passed and not reference.settings["optimiser"]["fallbacks"]
+    row["reference_clean"] = clean
+    if clean and not reference.settings["optimiser"]["stops_turned"]:
+        row["reference_duration"] = reference.duration
+    return row
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--count", type=int, default=100, help="layouts per kind")
+    parser.add_argument("--seed", type=int, default=21)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    folder = Path(tempfile.mkdtemp())
+    paths = [str(p) for kind in KINDS
+             for p in generate_layouts(args.count, args.seed, folder, kind=kind)]
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        rows = list(pool.map(one_layout, paths))
+    print(f"{len(rows)} generated layouts (seed {args.seed}, {args.count} per kind), "
+          "optimised planner\n")
+    print(f"{'kind':<8}{'layouts':>8}{'clean':>7}{'refused':>9}{'fallback':>9}{'failed':>8}")
+    for kind in (*KINDS, "all"):
+        mine = [r for r in rows if kind in ("all", r["kind"])]
+        count = {s: sum(r.get("status") == s for r in mine)
+                 for s in ("ok", "refused", "fallback", "failed")}
+        print(f"{kind:<8}{len(mine):>8}{count['ok']:>7}{count['refused']:>9}"
+              f"{count['fallback']:>9}{count['failed']:>8}")
+    search = np.array([r["search_s"] for r in rows if "search_s" in r])
+    share = np.array([r["search_s"] / r["plan_s"] for r in rows if "plan_s" in r
+                      and r.get("status") != "refused"])
+    print(f"\ntask planner per task: median {np.median(search):.3f} s, max {search.max():.3f} s;"
+          f" share of the whole plan time: median {np.median(share):.1%}, max {share.max():.1%}")
+    paired = [r for r in rows if "reference_duration" in r and r.get("status") == "ok"]
+    if paired:
+        ratio = np.array([r["duration"] / r["reference_duration"] for r in paired])
+        total = sum(r["duration"] for r in paired) / sum(r["reference_duration"] for r in paired)
+        print(f"\nwhere the reference's stops are clear ({len(paired)} layouts): searched / "
+              f"reference stops, total {total:.3f}, median {np.median(ratio):.3f}, "
+              f"max {ratio.max():.3f}, slower on {int(np.sum(ratio > 1.001))}")
+    before = [r for r in rows if "reference_clean" in r]
+    rescued = [r["layout"] for r in before if not r["reference_clean"] and r.get("status") == "ok"]
+    print(f"\nthe reference's stops (turned where in contact, as before the task planner): "
+          f"{sum(r['reference_clean'] for r in before)} of {len(before)} clean; "
+          f"{len(rescued)} layouts clean now that were not: {', '.join(rescued)}")
+    print("\nfailures:")
+    for r in rows:
+        if r.get("status") != "ok":
+            print(f"  {r['layout']} ({r['kind']}): {r.get('status')}: {r.get('reason', '')}")
+
+
+if __name__ == "__main__":
+    main()
