@@ -1,0 +1,7 @@
+"""The world-aware task planner of the optimised planner: cube tasks' grasps and releases
+searched against the world (docs/task-planner.md)."""
+
+from .search import TaskInfeasibleError, TaskStops, choose_stops
+from .waypoints import stops_waypoints
+
+__all__ = ["TaskInfeasibleError", "TaskStops", "choose_stops", "stops_waypoints"]

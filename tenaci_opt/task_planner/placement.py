@@ -10,12 +10,14 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import TenaciError
+from ..program.task_file import Task
+from ..program.tasks import build_program
 from ..robot_geometry import body_frames
 from ..scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
 from .contacts import CONTACT_TOLERANCE
 from .grip import Grip, face_cover
-from .transfer import MAX_TILT, Transfer, radial_frame
+from .transfer import MAX_TILT, TURN, Transfer, radial_frame
 
 PLACE_TOLERANCE = 0.002  # m from the task's place, in x-y
 MAX_DROP = 0.0012  # m of fall at most when the fingers let go
@@ -87,3 +89,23 @@ def reference_candidate(arm: Arm, transfer: Transfer, reference, index: int
                           float(face_cover(grasp[3], grip.along, grip.up)), reference=True)
     return (candidate, legs_pick, legs_place), ""
 
+
+def reference_transfers(task: Task, arm: Arm) -> list[tuple[str, float, tuple, np.ndarray,
+                                                          np.ndarray]]:
+    """The reference program's transfers: (cube, turn, place site, grasp pose, release
+    pose) in order; empty when it has none for this task."""
+    try:
+        program = build_program(task, arm)
+    except TenaciError:
+        return []
+    grasps, releases = [], []
+    for before, waypoint in zip(program.waypoints, program.waypoints[1:], strict=False):
+        if waypoint.gripper < before.gripper:
+            grasps.append(waypoint.pose)
+        elif waypoint.gripper > before.gripper:
+            releases.append(waypoint.pose)
+    out = []
+    for action, grasp, release in zip(program.actions, grasps, releases, strict=False):
+        turn = TURN[action.rotation] if hasattr(action, "rotation") else 0.0
+        out.append((action.cube, turn, (action.finish.x, action.finish.y), grasp, release))
+    return out

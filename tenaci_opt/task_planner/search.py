@@ -1,13 +1,12 @@
 """The world-aware task planner: a cube task's intent (which cube, from where, to where, with
 which red face where) turned into grasps and releases searched against the world as it is at
-each step.
+each step (docs/task-planner.md).
 
 For each cube it takes the fewest rotations (every shortest sequence is tried), each at the
-cube's own site or, where that is blocked, at a free site on the board; for a stack, the
-cubes' order. Every transfer's clear candidates (`candidates`) are then ranked together by
-ruckig's rest-to-rest times from stop to stop, and the fastest chain is taken; the
-reference's own stop is one candidate where the program has the same structure, kept when it
-is clear, puts the cube where the task says, and is no slower. A task that nothing can do is
+cube's own site or, where that is blocked, at a free site on the board, the cube carried to
+one first where it cannot start there; a release leans a little only where an upright one is
+blocked. For a stack, the task's order first, then the others. Every transfer's clear
+candidates (`candidates`) are then ranked together (`ranking`). A task that nothing can do is
 refused with its nearest miss.
 """
 
@@ -20,38 +19,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import HOME_POSE, Arm
+from ..arm import Arm
 from ..errors import TenaciError
 from ..program.faces import FACE_AFTER, ROTATIONS, Rotation
 from ..program.task_file import CubeTask, Task
-from ..program.tasks import GOAL_FACE, build_program, task_scene
+from ..program.tasks import GOAL_FACE, task_scene
 from ..program.world import support_height
 from ..scene import Scene, SceneObject
 from ..verify.events import supports
 from .candidates import Candidate, Checked, clear_candidates
-from .estimate import rest_to_rest
-from .placement import reference_candidate
+from .placement import reference_candidate, reference_transfers
+from .ranking import Step, ranked
 from .sites import free_sites
-from .transfer import MAX_TILT, Transfer, cube_resting
+from .transfer import MAX_TILT, TURN, Transfer, cube_resting
 
-TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,
-                               "pick_straight_place_down": -math.pi / 2}
 TILTS = (0.0, MAX_TILT, -MAX_TILT)  # rad a cube leans as it is let go, in the order tried
-REFERENCE_PREFERENCE = 0.15  # of a step's estimate, its error at the 90th percentile
 
 
 class TaskInfeasibleError(TenaciError):
     """No candidate can do one step of the task; the message names the cube, the action and
     the nearest miss."""
-
-
-@dataclass(frozen=True)
-class Step:
-    """A transfer with its clear candidates."""
-
-    transfer: Transfer
-    checked: Checked
-    reference_note: str
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +125,7 @@ class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
-        self.reference = _reference_steps(task, arm)
+        self.reference = reference_transfers(task, arm)
         self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
                                                          if c.finish is not None]
 
@@ -259,65 +246,6 @@ def _refusal(intent: _Intent, misses: list) -> str:
     return f"{what}; nearest miss ({transfer.action}): {checked.nearest.text()}"
 
 
-def _reference_steps(task: Task, arm: Arm) -> list[tuple[str, float, tuple, np.ndarray,
-                                                          np.ndarray]]:
-    """The reference program's transfers: (cube, turn, place site, grasp pose, release
-    pose) in order; empty when it has none for this task."""
-    try:
-        program = build_program(task, arm)
-    except TenaciError:
-        return []
-    grasps, releases = [], []
-    for before, waypoint in zip(program.waypoints, program.waypoints[1:], strict=False):
-        if waypoint.gripper < before.gripper:
-            grasps.append(waypoint.pose)
-        elif waypoint.gripper > before.gripper:
-            releases.append(waypoint.pose)
-    out = []
-    for action, grasp, release in zip(program.actions, grasps, releases, strict=False):
-        turn = TURN[action.rotation] if hasattr(action, "rotation") else 0.0
-        out.append((action.cube, turn, (action.finish.x, action.finish.y), grasp, release))
-    return out
-
-
-def _ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
-    """The chain of candidates (one per step) with the least stop-to-stop time: a dynamic
-    programme over the steps, rest to rest from each stop to the next. The reference's stop
-    is kept unless the steps to it and on from it are faster by more than
-    `REFERENCE_PREFERENCE` of their time another way (the estimate's error against the
-    optimiser's motions)."""
-    home = arm.ik_one(np.array(HOME_POSE))
-    costs = [0.0]
-    ends = [home]
-    back: list[list[int]] = []
-    for step in steps:
-        options = step.checked.clear
-        new_costs, new_back = [], []
-        for candidate in options:
-            legs = [rest_to_rest(arm.limits, q, candidate.q_pick) + candidate.seconds
-                    for q in ends]
-            totals = [cost + leg for cost, leg in zip(costs, legs, strict=True)]
-            j = int(np.argmin(totals))
-            bonus = REFERENCE_PREFERENCE * legs[j] if candidate.reference else 0.0
-            new_costs.append(totals[j] - bonus)
-            new_back.append(j)
-        costs, ends = new_costs, [c.q_place for c in options]
-        back.append(new_back)
-    chosen: list[Candidate] = []
-    k = int(np.argmin(costs)) if steps else 0
-    for step, pointers in zip(reversed(steps), reversed(back), strict=True):
-        chosen.append(step.checked.clear[k])
-        k = pointers[k]
-    chosen.reverse()
-    return chosen, _chain_time(arm, chosen)
-
-
-def _chain_time(arm: Arm, chosen: list[Candidate]) -> float:
-    ends = [arm.ik_one(np.array(HOME_POSE))] + [c.q_place for c in chosen]
-    return sum(rest_to_rest(arm.limits, q, c.q_pick) + c.seconds
-               for q, c in zip(ends, chosen, strict=False))
-
-
 def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops | None:
     """The searched stops of a cube task (move, rotate, stack); None for other kinds, which
     keep the reference's program. TaskInfeasibleError when no candidate can do a step."""
@@ -341,7 +269,7 @@ def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops 
         except TaskInfeasibleError as exc:
             first_error = first_error or exc
             continue
-        chosen, estimate = _ranked(arm, steps)
+        chosen, estimate = ranked(arm, steps)
         return TaskStops(tuple(steps), tuple(chosen), tuple(i.cube.name for i in order),
                          estimate, time.perf_counter() - began, tuple(objects.values()))
     raise first_error

@@ -13,9 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..program.faces import Rotation
 from ..scene import CUBE_SIZE, SceneObject, radial_yaw
 from ..shapes import transform
 
+# The turn about the fingers' axis (rad, as the pitch rises) of each rotation action.
+TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,
+                               "pick_straight_place_down": -math.pi / 2}
 RELEASE_GAP = 0.0005  # m between the cube and its support when the fingers let go
 MAX_TILT = 0.1  # rad a cube may lean as it is let go
 
