@@ -142,17 +142,11 @@ def test_plan_solves_as_many_motions_at_once_as_asked(tmp_path, capsys):
 
 
 def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsys):
-    from .test_task_planner import BOXED_SCENE
-
-    (tmp_path / "boxed.toml").write_text(BOXED_SCENE)
-    task = tmp_path / "task.toml"
-    task.write_text('kind = "move"\nscene = "boxed.toml"\n[[cubes]]\nstart = [0.15, 0.1]\n'
-                    'finish = [0.0, 0.2]\n')
     out = tmp_path / "plan.json"
-    code, stdout, err = run(capsys, "plan", str(task), "--planner", "optimised", "--out",
-                            str(out))
+    code, stdout, err = run(capsys, "plan", str(REPO / "tests" / "data" / "boxed-in.toml"),
+                            "--planner", "optimised", "--out", str(out))
     assert code == 2 and not out.exists() and stdout == ""
-    assert err.count("\n") == 1 and "'cube 1' (cubes[0])" in err and "nearest miss" in err
+    assert err.count("\n") == 1 and "'trapped' (cubes[0])" in err and "nearest miss" in err
 
 
 def test_the_summary_says_what_the_task_planner_chose(planned):

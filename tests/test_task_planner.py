@@ -143,41 +143,10 @@ def test_every_shortest_rotation_sequence_is_found():
     assert len(rotation_sequences("down", "up")) == 2
 
 
-BOXED_SCENE = """
-[board]
-x = [-0.25, 0.25]
-y = [-0.10, 0.30]
-[[props]]
-name = "left wall"
-shape = "box"
-position = [0.15, 0.13]
-size = [0.05, 0.008, 0.08]
-[[props]]
-name = "right wall"
-shape = "box"
-position = [0.15, 0.07]
-size = [0.05, 0.008, 0.08]
-[[props]]
-name = "far wall"
-shape = "box"
-position = [0.18, 0.1]
-size = [0.008, 0.05, 0.08]
-[[props]]
-name = "near wall"
-shape = "box"
-position = [0.12, 0.1]
-size = [0.008, 0.05, 0.08]
-"""
-
-
-def test_a_boxed_in_cube_is_refused_with_its_nearest_miss(arm, tmp_path):
+def test_a_boxed_in_cube_is_refused_with_its_nearest_miss(arm):
     """Tall walls 4 mm outside its holder: the open fingers cannot reach the cube."""
-    (tmp_path / "boxed.toml").write_text(BOXED_SCENE)
-    task = tmp_path / "task.toml"
-    task.write_text('kind = "move"\nscene = "boxed.toml"\n[[cubes]]\nname = "trapped"\n'
-                    'start = [0.15, 0.1]\nfinish = [0.0, 0.2]\n')
     with pytest.raises(TaskInfeasibleError) as caught:
-        choose_stops(load_task(task), arm)
+        choose_stops(load_task(REPO / "tests" / "data" / "boxed-in.toml"), arm)
     message = str(caught.value)
     assert "\n" not in message
     assert "'trapped' (cubes[0])" in message and "nearest miss" in message
