@@ -270,7 +270,8 @@ def test_the_floor_is_measured_as_fcl_measures_it(arm):
 
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.limits.lower_array * 0.8, arm.limits.upper_array * 0.8, (3000, 4))
-    mine = _floor_contacts(world_of(arm, ()), q, 0.0, frozenset(), 0.002)
+    _, poses = world_of(arm, ()).world.solid_poses(q, 0.0, None)
+    mine = _floor_contacts(np.stack(poses, axis=1), frozenset(), 0.002)
     everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
     theirs = CollisionWorld(arm, (), near=0.003).clearance(
         q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts
@@ -335,3 +336,30 @@ def test_a_stack_whose_order_is_blocked_is_built_in_another(arm, monkeypatch):
     levels = sorted(o.position[2] for o in stops.final if o.kind == "cube"
                     and np.linalg.norm(o.position[:2] - place) < 1e-9)
     assert len(levels) == 3 and np.allclose(np.diff(levels), 0.025)
+
+
+def test_the_candidates_contacts_are_the_verification_s(arm):
+    """Below 2 mm, the checks find the contacts the verification's collision world finds with
+    every pair measured (the separating-axis test only skips pairs that are farther), with
+    the same distances, on random configurations over the demo-day board."""
+    from tenaci_opt.collision import CollisionWorld
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.contacts import arm_misses, world_of
+
+    objects = task_scene(load_task(REPO / "tasks" / "2c-demo-day.toml")).objects
+    rng = np.random.default_rng(4)
+    q = rng.uniform(arm.limits.lower_array * 0.7, arm.limits.upper_array * 0.7, (1500, 4))
+    opening = arm.gripper.opening("open")
+    mine = arm_misses(world_of(arm, objects), q, opening, "here", required=0.002)
+    theirs = CollisionWorld(arm, objects, near=0.003).clearance(q, opening, None,
+                                                                contact_below=0.002)
+    worst: dict[int, float] = {}
+    for k, _, obj, d in theirs.contacts:
+        if obj != "floor" or d > -0.04:  # FCL's board is a 5 cm slab
+            worst[k] = min(worst.get(k, np.inf), d)
+    found = {k: m.distance for k, m in enumerate(mine) if m is not None}
+    deep = {k for k, d in found.items() if d <= -0.04}
+    assert len(worst) > 100
+    assert set(found) - deep == set(worst) - deep
+    for k in set(worst) - deep:
+        assert found[k] == pytest.approx(worst[k], abs=1e-6)

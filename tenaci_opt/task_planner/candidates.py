@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..arm import Arm
-from ..collision import CollisionWorld
 from ..ik import BRANCH_NAMES
 from ..scene import SceneObject
 from ..shapes import transform
@@ -25,6 +24,7 @@ from .contacts import (
     LEG_BUFFER,
     ROOMY,
     Miss,
+    Surroundings,
     arm_misses,
     finger_pairs,
     object_miss,
@@ -167,7 +167,7 @@ class Phase:
     end: str  # "pick" or "place"
     heights: tuple[int, ...]
     opening: float
-    world: CollisionWorld
+    world: Surroundings
     allowed: frozenset
     where: str
 

@@ -9,15 +9,18 @@ and turn the gripper a little). A candidate that keeps `ROOMY` everywhere is pre
 
 from __future__ import annotations
 
+import functools
+import weakref
 from dataclasses import dataclass
 
 import fcl
 import numpy as np
 
 from ..arm import Arm
-from ..collision import FLOOR, CollisionWorld, robot_solids, static_solids
-from ..robot_geometry import BODY_NAMES, GRIPPER_BODIES, body_primitives
+from ..collision import ALWAYS_ALLOWED, FLOOR, CollisionWorld, robot_solids, static_solids
+from ..robot_geometry import GRIPPER_BODIES, body_primitives
 from ..scene import SceneObject
+from .box_overlap import separated
 
 CONTACT_TOLERANCE = 0.001  # m of penetration allowed between an object and its support
 AT_STOP = 1e-5  # m from everything else at the stop itself: not touching, as the verification
@@ -26,7 +29,10 @@ ROOMY = 0.002  # m: what the optimiser's lean (5% of a 30 mm leg, in x and y) ca
 _NEAR = ROOMY  # m: the collision world reports exactly below this
 _ROBOT = robot_solids()  # the built-in boxes, as the verification checks them
 _PRIMITIVES = [p for primitives in body_primitives().values() for p in primitives]
-_OFF_THE_FLOOR = frozenset((body, "floor") for body in BODY_NAMES)  # `_floor_contacts` does it
+_HALVES = np.array([solid.half for solid in _ROBOT])  # (solids, 3)
+_IS_BOX = np.array([p.kind == "box" for p in _PRIMITIVES])
+_BOX_HALVES = np.where(_IS_BOX[:, None], _HALVES, 0.0)
+_CYLINDERS = np.array([p.size if p.kind == "cylinder" else (0.0, 0.0) for p in _PRIMITIVES])
 
 
 @dataclass(frozen=True)
@@ -54,41 +60,122 @@ def finger_pairs(names) -> frozenset[tuple[str, str]]:
     return frozenset((finger, name) for finger in GRIPPER_BODIES for name in names)
 
 
-def world_of(arm: Arm, objects) -> CollisionWorld:
-    """The collision world of `objects` and the floor, exact up to the distances checked."""
-    return CollisionWorld(arm, objects, near=_NEAR, robot=_ROBOT)
+@dataclass(frozen=True, eq=False)
+class Surroundings:
+    """What the arm may meet at a candidate's stop: the objects' solids (FCL objects, and
+    each as a box: centre (t, 3), axes (t, 3, 3), half extents (t, 3)), and the board."""
+
+    world: CollisionWorld  # the arm's solids and their frames
+    owners: tuple[str, ...]
+    fcl_objects: tuple
+    centres: np.ndarray
+    axes: np.ndarray
+    halves: np.ndarray
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.centres - np.einsum("tij,tj->ti", np.abs(self.axes), self.halves)
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.centres + np.einsum("tij,tj->ti", np.abs(self.axes), self.halves)
 
 
-def _floor_contacts(world: CollisionWorld, q: np.ndarray, opening: float, allowed: frozenset,
-                    required: float) -> list[tuple[int, str, str, float]]:
-    """(sample, body, "floor", height) for each solid of the arm whose lowest point is below
-    `required`: the board is the plane z = 0, so its distance is that height, exactly (a box's
-    lowest corner; a cylinder's lowest rim point), which FCL would compute pair by pair."""
-    _, poses = world.solid_poses(q, opening, None)
-    found = []
-    for solid, primitive, pose in zip(world.robot, _PRIMITIVES, poses, strict=True):
-        if (solid.body, "floor") in allowed:
-            continue
-        if primitive.kind == "box":
-            reach = np.abs(pose[:, 2, :3]) @ primitive.half_extents
-        else:
-            radius, height = primitive.size
-            axis_z = np.abs(pose[:, 2, 2])
-            reach = axis_z * height / 2 + radius * np.sqrt(np.maximum(1.0 - axis_z ** 2, 0.0))
-        lowest = pose[:, 2, 3] - reach
-        found += [(int(k), solid.body, "floor", float(lowest[k]))
-                  for k in np.flatnonzero(lowest < required)]
+# Each object's solids, built once: a transfer's checks meet the same objects in many worlds.
+_SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _solids_of(obj: SceneObject) -> list:
+    if obj not in _SOLIDS:
+        _SOLIDS[obj] = static_solids([obj])
+    return _SOLIDS[obj]
+
+
+def world_of(arm: Arm, objects) -> Surroundings:
+    """The surroundings of `objects` and the board."""
+    primitives = [(o.name, p) for o in objects for p in o.world_primitives()]
+    statics = [solid for o in objects for solid in _solids_of(o)]
+    return Surroundings(
+        CollisionWorld(arm, (), near=_NEAR, robot=_ROBOT),
+        tuple(name for name, _ in primitives), tuple(s.fcl_object for s in statics),
+        np.array([p.pose[:3, 3] for _, p in primitives]).reshape(-1, 3),
+        np.array([p.pose[:3, :3] for _, p in primitives]).reshape(-1, 3, 3),
+        np.array([p.half_extents for _, p in primitives]).reshape(-1, 3))
+
+
+def _floor_contacts(pose: np.ndarray, allowed: frozenset, required: float
+                    ) -> list[tuple[int, str, str, float]]:
+    """(sample, body, "floor", height) for each solid of the arm (world poses (n, solids, 4,
+    4)) whose lowest point is below `required`: the board is the plane z = 0, so its distance
+    is that height, exactly (a box's lowest corner; a cylinder's lowest rim point), which FCL
+    would compute pair by pair."""
+    up = pose[..., 2, :3]  # each solid's axes' heights (n, solids, 3)
+    reach = np.einsum("nsj,sj->ns", np.abs(up), _BOX_HALVES)
+    axis_z = np.abs(up[..., 2])
+    rim = axis_z * _CYLINDERS[:, 1] / 2 + _CYLINDERS[:, 0] * np.sqrt(
+        np.maximum(1.0 - axis_z ** 2, 0.0))
+    lowest = pose[..., 2, 3] - np.where(_IS_BOX, reach, rim)
+    k, s = np.nonzero(lowest < required)
+    return [(int(a), _ROBOT[b].body, "floor", float(lowest[a, b])) for a, b in zip(k, s,
+                                                                                  strict=True)
+            if (_ROBOT[b].body, "floor") not in allowed]
+
+
+def _object_contacts(around: Surroundings, pose: np.ndarray, allowed: frozenset,
+                     required: float
+                     ) -> list[tuple[int, str, str, float]]:
+    """(sample, body, object, distance) for each pair of an arm's solid and an object's
+    closer than `required`. Pairs whose bounding boxes come that near are tested on their
+    separating axes, one box grown by `required`; FCL measures those the test cannot tell
+    apart."""
+    if not around.owners:
+        return []
+    halves = _HALVES
+    checked = _checked_pairs(around.owners, allowed)
+    lo, hi = world_aabb_of(pose, halves)
+    gap = np.maximum(around.lo[None, None] - hi[:, :, None], lo[:, :, None] - around.hi[None, None])
+    k, s, t = np.nonzero(np.all(gap < required, axis=-1) & checked[None])
+    if not k.size:
+        return []
+    apart = separated(pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s] + required,
+                      around.centres[t], around.axes[t], around.halves[t])
+    request = fcl.DistanceRequest(enable_signed_distance=True)
+    found, placed = [], None
+    for k1, s1, t1 in zip(k[~apart], s[~apart], t[~apart], strict=True):
+        solid = _ROBOT[s1]
+        if placed != (k1, s1):  # the pairs come sorted by sample and solid
+            solid.fcl_object.setTransform(fcl.Transform(pose[k1, s1, :3, :3],
+                                                        pose[k1, s1, :3, 3]))
+            placed = (k1, s1)
+        distance = fcl.distance(solid.fcl_object, around.fcl_objects[t1], request,
+                                fcl.DistanceResult())
+        if distance < required:
+            found.append((int(k1), solid.body, around.owners[t1], float(distance)))
     return found
 
 
-def arm_misses(world: CollisionWorld, q: np.ndarray, opening: float, where: str,
+@functools.lru_cache(maxsize=256)
+def _checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
+    """(solids, statics) bool: the pairs of an arm's solid and an object's not allowed."""
+    return np.array([[(solid.body, owner) not in allowed for owner in owners]
+                     for solid in _ROBOT])
+
+
+def world_aabb_of(poses: np.ndarray, halves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of boxes with half extents `halves` (..., 3) at world poses (..., 4, 4)."""
+    reach = np.einsum("...ij,...j->...i", np.abs(poses[..., :3, :3]), halves)
+    return poses[..., :3, 3] - reach, poses[..., :3, 3] + reach
+
+
+def arm_misses(around: Surroundings, q: np.ndarray, opening: float, where: str,
                allowed: frozenset = frozenset(), required: float = ROOMY
                ) -> list[Miss | None]:
     """Per configuration of q (n, 4): the worst contact the arm (no carried object) makes
-    with the world closer than `required`, or None; `allowed` pairs are not checked."""
+    with the surroundings closer than `required`, or None; `allowed` pairs are not checked."""
     q = np.atleast_2d(q)
-    found = world.clearance(q, opening, None, allowed | _OFF_THE_FLOOR, contact_below=required)
-    contacts = [*found.contacts, *_floor_contacts(world, q, opening, allowed, required)]
+    pose = np.stack(around.world.solid_poses(q, opening, None)[1], axis=1)  # (n, solids, 4, 4)
+    contacts = [*_object_contacts(around, pose, allowed | ALWAYS_ALLOWED, required),
+                *_floor_contacts(pose, allowed, required)]
     worst: list[Miss | None] = [None] * len(q)
     for k, body, obj, distance in contacts:
         miss = Miss(body, obj, distance, required, where)
@@ -101,10 +188,11 @@ def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
                 body: str | None = None) -> Miss | None:
     """The worst contact of `obj` (a carried cube at one pose) with `objects` and the floor:
     its supports may touch it up to the tolerance, nothing else may come within the buffer."""
-    mine = static_solids([obj])
+    mine = _solids_of(obj)
     request = fcl.DistanceRequest(enable_signed_distance=True)
     worst = None
-    for other in static_solids([FLOOR, *(o for o in objects if o.name != obj.name)]):
+    others = [solid for o in (FLOOR, *objects) if o.name != obj.name for solid in _solids_of(o)]
+    for other in others:
         if np.any(other.lo > mine[0].hi + _NEAR) or np.any(mine[0].lo > other.hi + _NEAR):
             continue
         for solid in mine:
