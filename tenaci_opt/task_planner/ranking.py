@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import HOME_POSE, Arm
-from .candidates import Candidate, Checked
+from .candidates import Candidate
+from .checks import Checked
 from .estimate import rest_to_rest
 from .transfer import Transfer
 

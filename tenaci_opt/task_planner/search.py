@@ -6,7 +6,7 @@ For each cube it takes the fewest rotations (every shortest sequence is tried), 
 cube's own site or, where that is blocked, at a free site on the board, the cube carried to
 one first where it cannot start there; a release leans a little only where an upright one is
 blocked. For a stack, the task's order first, then the others. Every transfer's clear
-candidates (`candidates`) are then ranked together (`ranking`). A task that nothing can do is
+candidates (`candidates`, `checks`) are then ranked together (`ranking`). A task that nothing can do is
 refused with its nearest miss.
 """
 
@@ -27,7 +27,8 @@ from ..program.tasks import GOAL_FACE, task_scene
 from ..program.world import support_height
 from ..scene import Scene, SceneObject
 from ..verify.events import supports
-from .candidates import Candidate, Checked, clear_candidates
+from .candidates import Candidate
+from .checks import Checked, clear_candidates
 from .placement import reference_candidate, reference_transfers
 from .ranking import Step, ranked
 from .sites import free_sites
