@@ -6,8 +6,8 @@ For each cube it takes the fewest rotations (every shortest sequence is tried), 
 cube's own site or, where that is blocked, at a free site on the board, the cube carried to
 one first where it cannot start there; a release leans a little only where an upright one is
 blocked. For a stack, the task's order first, then the others. Every transfer's clear
-candidates (`candidates`, `checks`) are then ranked together (`ranking`). A task that nothing can do is
-refused with its nearest miss.
+candidates (`candidates`, `checks`) are then ranked together (`ranking`). A task that nothing
+can do is refused with its nearest miss.
 """
 
 from __future__ import annotations
