@@ -7,12 +7,14 @@ Prints the share that plans verified with no fallback (each failure with its rea
 task planner's time per task (median, max, and its share of the whole plan's), and, on the
 layouts where the reference program's own stops touch nothing, the plan's motion time with
 the searched stops against the same planner given the reference's stops (the peer run, in
-the same process).
+the same process): on all of them, on those where the reference lets every cube go as the
+task says, and on those where it drops or tips one.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -64,6 +66,8 @@ def one_layout(path: str) -> dict:
     else:
         row["status"] = "ok"
     row["duration"] = plan.duration
+    notes = [t["reference"] for t in plan.settings["task_planner"]["transfers"]]
+    row["reference_places_right"] = all(n.startswith(("taken", "clear, but")) for n in notes)
     # the peer: the same planner given the reference program's stops, where none touches
     scene = task_scene(task)
     reference = planner.plan(PlanningProblem(arm, build_program(task, arm).waypoints,
@@ -82,12 +86,15 @@ def main():
     parser.add_argument("--count", type=int, default=100, help="layouts per kind")
     parser.add_argument("--seed", type=int, default=21)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rows", help="also write every layout's row to this JSON file")
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp())
     paths = [str(p) for kind in KINDS
              for p in generate_layouts(args.count, args.seed, folder, kind=kind)]
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         rows = list(pool.map(one_layout, paths))
+    if args.rows:
+        Path(args.rows).write_text(json.dumps(rows, indent=1))
     print(f"{len(rows)} generated layouts (seed {args.seed}, {args.count} per kind), "
           "optimised planner\n")
     print(f"{'kind':<8}{'layouts':>8}{'clean':>7}{'refused':>9}{'fallback':>9}{'failed':>8}")
@@ -103,12 +110,22 @@ def main():
     print(f"\ntask planner per task: median {np.median(search):.3f} s, max {search.max():.3f} s;"
           f" share of the whole plan time: median {np.median(share):.1%}, max {share.max():.1%}")
     paired = [r for r in rows if "reference_duration" in r and r.get("status") == "ok"]
-    if paired:
-        ratio = np.array([r["duration"] / r["reference_duration"] for r in paired])
-        total = sum(r["duration"] for r in paired) / sum(r["reference_duration"] for r in paired)
-        print(f"\nwhere the reference's stops are clear ({len(paired)} layouts): searched / "
-              f"reference stops, total {total:.3f}, median {np.median(ratio):.3f}, "
-              f"max {ratio.max():.3f}, slower on {int(np.sum(ratio > 1.001))}")
+    print("\nwhere the reference's stops touch nothing: plan time with the searched stops / "
+          "with the reference's")
+    for label, mine in (("all of them", paired),
+                        ("the reference lets every cube go as the task says",
+                         [r for r in paired if r["reference_places_right"]]),
+                        ("it drops or tips a cube somewhere",
+                         [r for r in paired if not r["reference_places_right"]])):
+        if not mine:
+            print(f"  {label}: none")
+            continue
+        ratio = np.array([r["duration"] / r["reference_duration"] for r in mine])
+        total = sum(r["duration"] for r in mine) / sum(r["reference_duration"] for r in mine)
+        worst = mine[int(np.argmax(ratio))]["layout"]
+        print(f"  {label} ({len(mine)} layouts): total {total:.3f}, median "
+              f"{np.median(ratio):.3f}, max {ratio.max():.3f} ({worst}), slower by more than "
+              f"0.1% on {int(np.sum(ratio > 1.001))}")
     before = [r for r in rows if "reference_clean" in r]
     rescued = [r["layout"] for r in before if not r["reference_clean"] and r.get("status") == "ok"]
     print(f"\nthe reference's stops (turned where in contact, as before the task planner): "
