@@ -324,10 +324,10 @@ def test_a_stack_whose_order_is_blocked_is_built_in_another(arm, monkeypatch):
     path = REPO / "tests" / "data" / "hard-stack-34-10.toml"
     searched = search._Search.cube_steps
 
-    def blocked_at_the_bottom(self, objects, intent, first_index):
-        if intent.cube.name == "cube 1" and first_index == 0:
+    def blocked_at_the_bottom(self, objects, intent, earlier):
+        if intent.cube.name == "cube 1" and not earlier:
             raise TaskInfeasibleError("cube 'cube 1': blocked at the bottom of the stack")
-        return searched(self, objects, intent, first_index)
+        return searched(self, objects, intent, earlier)
 
     monkeypatch.setattr(search._Search, "cube_steps", blocked_at_the_bottom)
     stops = choose_stops(load_task(path), arm)

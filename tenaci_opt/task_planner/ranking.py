@@ -26,15 +26,16 @@ class Step:
     reference_note: str
 
 
-def ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
+def ranked(arm: Arm, steps: list[Step], start: np.ndarray | None = None
+           ) -> tuple[list[Candidate], float]:
     """The chain of candidates (one per step) with the least stop-to-stop time: a dynamic
     programme over the steps, rest to rest from each stop to the next. The reference's stop
     is kept unless the steps to it and on from it are faster by more than
     `REFERENCE_PREFERENCE` of their time another way (the estimate's error against the
-    optimiser's motions)."""
-    home = arm.ik_one(np.array(HOME_POSE))
+    optimiser's motions). The chain starts at `start` (4,), by default the home pose."""
+    start = arm.ik_one(np.array(HOME_POSE)) if start is None else start
     costs = [0.0]
-    ends = [home]
+    ends = [start]
     back: list[list[int]] = []
     for step in steps:
         options = step.checked.clear
@@ -55,10 +56,10 @@ def ranked(arm: Arm, steps: list[Step]) -> tuple[list[Candidate], float]:
         chosen.append(step.checked.clear[k])
         k = pointers[k]
     chosen.reverse()
-    return chosen, _chain_time(arm, chosen)
+    return chosen, _chain_time(arm, chosen, start)
 
 
-def _chain_time(arm: Arm, chosen: list[Candidate]) -> float:
-    ends = [arm.ik_one(np.array(HOME_POSE))] + [c.q_place for c in chosen]
+def _chain_time(arm: Arm, chosen: list[Candidate], start: np.ndarray) -> float:
+    ends = [start] + [c.q_place for c in chosen]
     return sum(rest_to_rest(arm.limits, q, c.q_pick) + c.seconds
                for q, c in zip(ends, chosen, strict=False))

@@ -156,9 +156,13 @@ class _Search:
 
     # -- one cube -----------------------------------------------------------------------
 
-    def cube_steps(self, objects, intent: _Intent, first_index: int) -> tuple[list[Step], dict]:
-        """The fastest feasible transfers for one cube (fewest rotations), and the world
-        after; TaskInfeasibleError with the nearest miss when there are none."""
+    def cube_steps(self, objects, intent: _Intent, earlier: list[Step]
+                   ) -> tuple[list[Step], dict]:
+        """The fastest feasible transfers for one cube (fewest rotations) after the `earlier`
+        steps, and the world after; TaskInfeasibleError with the nearest miss when there are
+        none."""
+        first_index = len(earlier)
+        start = earlier[-1].checked.clear[0].q_place if earlier else None
         name = intent.cube.name
         current = tuple(float(v) for v in objects[name].position[:2])
         best, misses = None, []
@@ -170,8 +174,8 @@ class _Search:
             for sequence in sequences:
                 found = self._sequence(objects, intent, sequence, first_index, misses, roomy,
                                        relocate)
-                if found is not None and (best is None
-                                          or _own_time(found[0]) < _own_time(best[0])):
+                if found is not None and (best is None or ranked(self.arm, found[0], start)[1]
+                                          < ranked(self.arm, best[0], start)[1]):
                     best = found
             if best is not None:
                 break
@@ -231,10 +235,6 @@ class _Search:
         return extend(objects, 0, [])
 
 
-def _own_time(steps: list[Step]) -> float:
-    return sum(step.checked.clear[0].seconds for step in steps)
-
-
 def _refusal(intent: _Intent, misses: list) -> str:
     cube = intent.cube
     what = (f"cube {cube.name!r} ({cube.field}): no grasp and release can "
@@ -265,7 +265,7 @@ def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops 
         steps: list[Step] = []
         try:
             for intent in order:
-                found, objects = search.cube_steps(objects, intent, len(steps))
+                found, objects = search.cube_steps(objects, intent, steps)
                 steps += found
         except TaskInfeasibleError as exc:
             first_error = first_error or exc
