@@ -41,7 +41,7 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
                 "robot": arm.name, "servo_offsets": list(arm.servos.offsets), "margin_m": margin}
     waypoints, stops = program.waypoints, None
     if getattr(planner_impl, "searches_stops", False):
-        stops = choose_stops(task, arm, scene)  # TaskInfeasibleError: nothing can do it
+        stops = choose_stops(task, arm, scene, program)  # TaskInfeasibleError: none can
     if stops is not None:
         waypoints = stops_waypoints(arm, stops, task.avoidance_bounce)
         settings["task_planner"] = stops.to_dict()

@@ -11,7 +11,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import TenaciError
 from ..program.task_file import Task
-from ..program.tasks import build_program
+from ..program.tasks import Program, build_program
 from ..robot_geometry import body_frames
 from ..scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
@@ -90,12 +90,12 @@ def reference_candidate(arm: Arm, transfer: Transfer, reference, index: int
     return (candidate, legs_pick, legs_place), ""
 
 
-def reference_transfers(task: Task, arm: Arm) -> list[tuple[str, float, tuple, np.ndarray,
-                                                          np.ndarray]]:
-    """The reference program's transfers: (cube, turn, place site, grasp pose, release
-    pose) in order; empty when it has none for this task."""
+def reference_transfers(task: Task, arm: Arm, program: Program | None = None
+                        ) -> list[tuple[str, float, tuple, np.ndarray, np.ndarray]]:
+    """The reference program's transfers (of `program`, or built here): (cube, turn, place
+    site, grasp pose, release pose) in order; empty when it has none for this task."""
     try:
-        program = build_program(task, arm)
+        program = program or build_program(task, arm)
     except TenaciError:
         return []
     grasps, releases = [], []

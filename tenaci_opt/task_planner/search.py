@@ -23,7 +23,7 @@ from ..arm import Arm
 from ..errors import TenaciError
 from ..program.faces import FACE_AFTER, ROTATIONS, Rotation
 from ..program.task_file import CubeTask, Task
-from ..program.tasks import GOAL_FACE, task_scene
+from ..program.tasks import GOAL_FACE, Program, task_scene
 from ..program.world import support_height
 from ..scene import Scene, SceneObject
 from ..verify.events import supports
@@ -123,10 +123,10 @@ def _intents(task: Task) -> list[_Intent]:
 
 
 class _Search:
-    def __init__(self, task: Task, arm: Arm, scene: Scene):
+    def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
-        self.reference = reference_transfers(task, arm)
+        self.reference = reference_transfers(task, arm, program)
         self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
                                                          if c.finish is not None]
 
@@ -247,14 +247,16 @@ def _refusal(intent: _Intent, misses: list) -> str:
     return f"{what}; nearest miss ({transfer.action}): {checked.nearest.text()}"
 
 
-def choose_stops(task: Task, arm: Arm, scene: Scene | None = None) -> TaskStops | None:
+def choose_stops(task: Task, arm: Arm, scene: Scene | None = None,
+                 program: Program | None = None) -> TaskStops | None:
     """The searched stops of a cube task (move, rotate, stack); None for other kinds, which
-    keep the reference's program. TaskInfeasibleError when no candidate can do a step."""
+    keep the reference's program (`program`, when it is already built, for its own stops).
+    TaskInfeasibleError when no candidate can do a step."""
     if task.kind not in ("move", "rotate", "stack"):
         return None
     began = time.perf_counter()
     scene = scene or task_scene(task)
-    search = _Search(task, arm, scene)
+    search = _Search(task, arm, scene, program)
     intents = _intents(task)
     orders = [intents]
     if task.kind == "stack":
