@@ -363,3 +363,15 @@ def test_the_candidates_contacts_are_the_verification_s(arm):
     assert set(found) - deep == set(worst) - deep
     for k in set(worst) - deep:
         assert found[k] == pytest.approx(worst[k], abs=1e-6)
+
+
+def test_a_refusal_with_nothing_in_reach_says_so():
+    """When no candidate reached the grasp and the release at all, the refusal says that
+    instead of naming a contact."""
+    from tenaci_opt.program.task_file import CubeTask
+    from tenaci_opt.task_planner.search import _Intent, _refusal
+
+    cube = CubeTask("far", (0.2, 0.1), "up", (0.0, 0.2), None, "cubes[2]")
+    message = _refusal(_Intent(cube, (0.0, 0.2), "up", "move"), [])
+    assert message.startswith("cube 'far' (cubes[2]): no grasp and release can move it")
+    assert message.endswith("no configuration of the arm reaches the grasp and the release")
