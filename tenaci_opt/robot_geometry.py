@@ -120,5 +120,11 @@ def body_primitives() -> dict[str, tuple[Primitive, ...]]:
     return {**LINK_SOLIDS, "finger_left": LEFT_FINGER_BOXES, "finger_right": RIGHT_FINGER_BOXES}
 
 
+def link5_frame(arm: Arm, q) -> np.ndarray:
+    """The link5 (wrist) frame (..., 4, 4) of configurations q (..., 4): what the fingers and a
+    held object ride on."""
+    return body_frames(arm, np.asarray(q, float), 0.0).frames["link5"]
+
+
 def tcp_from_link5() -> np.ndarray:
     return translation(0.126, 0.0, 0.0)

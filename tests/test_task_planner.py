@@ -104,16 +104,48 @@ def test_a_rotation_blocked_in_place_is_made_at_a_free_site(searched):
     np.testing.assert_allclose(first[1].place.position[:2], first[0].pick.position[:2])
 
 
-def test_the_chain_is_no_slower_than_any_candidate_s_own_time(searched):
-    """The ranking's total holds each transfer at one of its clear candidates, and the
-    candidates it keeps are the fastest of those checked."""
-    stops = searched("2a-demo-day")
-    own = sum(c.seconds for c in stops.chosen)
-    assert stops.estimate >= own - 1e-6
-    for step, taken in zip(stops.steps, stops.chosen, strict=True):
-        assert taken in step.checked.clear
-        ranks = [c.rank for c in step.checked.clear]
-        assert ranks == sorted(ranks)
+def test_the_ranking_takes_the_fastest_chain(arm, searched, monkeypatch):
+    """With no preference for the reference's stops, the dynamic programme's chain is the
+    fastest of every combination of the steps' clear candidates, rest to rest from home."""
+    import itertools
+
+    from tenaci_opt.arm import HOME_POSE
+    from tenaci_opt.task_planner import ranking
+    from tenaci_opt.task_planner.estimate import rest_to_rest
+
+    monkeypatch.setattr(ranking, "REFERENCE_PREFERENCE", 0.0)
+    steps = list(searched("2a-demo-day").steps)
+    chosen, estimate = ranking.ranked(arm, steps)
+    home = arm.ik_one(np.array(HOME_POSE))
+
+    def chain_time(chain):
+        ends = [home] + [c.q_place for c in chain]
+        return sum(rest_to_rest(arm.limits, q, c.q_pick) + c.seconds
+                   for q, c in zip(ends, chain, strict=False))
+
+    chains = list(itertools.product(*(s.checked.clear for s in steps)))
+    assert len(chains) > 20
+    best = min(chain_time(chain) for chain in chains)
+    assert estimate == pytest.approx(best, abs=1e-9)
+    assert chain_time(chosen) == pytest.approx(best, abs=1e-9)
+
+
+def test_a_release_off_its_place_is_named(arm, searched):
+    """Where a release would leave the cube off its place, leaning, dropped or sunk into its
+    support, the reason says which and by how much."""
+    from tenaci_opt.shapes import transform
+
+    t = searched("2a-demo-day").steps[0].transfer
+    place = t.place.pose
+    assert placement_error(t, place) is None
+    lean = np.array([[math.cos(0.2), 0, -math.sin(0.2), 0], [0, 1, 0, 0],
+                     [math.sin(0.2), 0, math.cos(0.2), 0], [0, 0, 0, 1.0]])
+    for pose, words in ((transform((0.003, 0.0, 0.0)) @ place, "3.0 mm from its place"),
+                        (place @ lean, "tilted 11.5 degrees"),
+                        (transform((0.0, 0.0, 0.002)) @ place, "2.0 mm above its support"),
+                        (transform((0.0, 0.0, -0.002)) @ place, "2.0 mm inside its support")):
+        problem = placement_error(t, pose)
+        assert problem is not None and words in problem and problem.startswith("lets cube 1")
 
 
 def test_the_plan_records_the_choice_and_the_reference_s_fate(planned):
@@ -155,7 +187,7 @@ def test_a_boxed_in_cube_is_refused_with_its_nearest_miss(arm):
 
 def released_cubes(plan, arm, scene):
     """(cube name, pose (4, 4) as the fingers let it go, the world then) per release."""
-    from tenaci_opt.robot_geometry import body_frames
+    from tenaci_opt.robot_geometry import link5_frame
     from tenaci_opt.verify.events import replay
 
     contexts, events = replay(plan, arm, scene)
@@ -164,7 +196,7 @@ def released_cubes(plan, arm, scene):
         if event.kind == "release":
             k = event.stage
             carried = contexts[k].attachment
-            link5 = body_frames(arm, plan.stages[k].q[-1], 0.0).frames["link5"]
+            link5 = link5_frame(arm, plan.stages[k].q[-1])
             out.append((event.obj, link5 @ carried.T_link5_object, contexts[k].objects))
     return out, contexts
 
@@ -207,7 +239,7 @@ def test_the_demo_day_stack_is_built(arm, planned):
 def red_faces(plan, arm, scene) -> dict[str, str]:
     """Where each cube's red face points at the end, followed through the plan's grasps and
     releases (the cube turns with link5 in between)."""
-    from tenaci_opt.robot_geometry import body_frames
+    from tenaci_opt.robot_geometry import link5_frame
     from tenaci_opt.verify.events import replay
 
     normals = {"front": [1, 0, 0], "back": [-1, 0, 0], "up": [0, 0, 1], "down": [0, 0, -1]}
@@ -216,7 +248,7 @@ def red_faces(plan, arm, scene) -> dict[str, str]:
     _, events = replay(plan, arm, scene)
     held = {}
     for event in events:
-        link5 = body_frames(arm, plan.stages[event.stage].q[-1], 0.0).frames["link5"][:3, :3]
+        link5 = link5_frame(arm, plan.stages[event.stage].q[-1])[:3, :3]
         if event.kind == "grasp":
             held[event.obj] = link5.T @ red[event.obj]
         elif event.kind == "release":

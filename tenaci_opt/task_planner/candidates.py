@@ -28,8 +28,8 @@ FIRST_BACKWARD_BRANCH = BRANCH_NAMES.index("backward elbow-up")
 @dataclass(frozen=True)
 class Candidate:
     """A grasp and release for one transfer: tool poses (x, y, z, pitch) and configurations
-    (4,) at both and at the tops of their legs, the grip, and the own time estimate (s):
-    a bound before the checks, ruckig's once clear."""
+    (4,) at both, the grip, and the own time estimate (s): a bound before the checks,
+    ruckig's once clear."""
 
     pitch_pick: float
     pitch_place: float
@@ -38,8 +38,6 @@ class Candidate:
     pose_place: np.ndarray
     q_pick: np.ndarray
     q_place: np.ndarray
-    q_pick_top: np.ndarray
-    q_place_top: np.ndarray
     seconds: float
     cover: float  # share of the side faces under the pads
     reference: bool = False
@@ -98,8 +96,7 @@ class Pool:
         return Candidate(float(self.pitch[i]), float(self.pitch[i] + self.turn),
                          Grip(float(self.grip_along[i]), float(self.grip_up[i])),
                          self.poses_pick[i], self.poses_place[i], self.legs_pick[i, 0],
-                         self.legs_place[i, 0], self.legs_pick[i, -1], self.legs_place[i, -1],
-                         float(self.seconds[i]), float(self.cover[i]))
+                         self.legs_place[i, 0], float(self.seconds[i]), float(self.cover[i]))
 
 
 def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None = None) -> Pool:

@@ -72,13 +72,8 @@ class Surroundings:
     axes: np.ndarray
     halves: np.ndarray
 
-    @property
-    def lo(self) -> np.ndarray:
-        return self.centres - np.einsum("tij,tj->ti", np.abs(self.axes), self.halves)
-
-    @property
-    def hi(self) -> np.ndarray:
-        return self.centres + np.einsum("tij,tj->ti", np.abs(self.axes), self.halves)
+    lo: np.ndarray  # (t, 3) the solids' bounding boxes
+    hi: np.ndarray
 
 
 # Each object's solids, built once: a transfer's checks meet the same objects in many worlds.
@@ -100,7 +95,9 @@ def world_of(arm: Arm, objects) -> Surroundings:
         tuple(name for name, _ in primitives), tuple(s.fcl_object for s in statics),
         np.array([p.pose[:3, 3] for _, p in primitives]).reshape(-1, 3),
         np.array([p.pose[:3, :3] for _, p in primitives]).reshape(-1, 3, 3),
-        np.array([p.half_extents for _, p in primitives]).reshape(-1, 3))
+        np.array([p.half_extents for _, p in primitives]).reshape(-1, 3),
+        np.array([s.lo for s in statics]).reshape(-1, 3),
+        np.array([s.hi for s in statics]).reshape(-1, 3))
 
 
 def _floor_contacts(pose: np.ndarray, allowed: frozenset, required: float

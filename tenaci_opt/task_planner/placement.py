@@ -12,7 +12,7 @@ from ..arm import Arm
 from ..errors import TenaciError
 from ..program.task_file import Task
 from ..program.tasks import Program, build_program
-from ..robot_geometry import body_frames
+from ..robot_geometry import link5_frame
 from ..scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
 from .contacts import CONTACT_TOLERANCE
@@ -23,15 +23,11 @@ PLACE_TOLERANCE = 0.002  # m from the task's place, in x-y
 MAX_DROP = 0.0012  # m of fall at most when the fingers let go
 
 
-def _link5(arm: Arm, q: np.ndarray) -> np.ndarray:
-    return body_frames(arm, q, 0.0).frames["link5"]
-
-
 def released_pose(arm: Arm, cube_pose: np.ndarray, q_pick: np.ndarray,
                   q_place: np.ndarray) -> np.ndarray:
     """(4, 4) the cube's pose at the release: held as grasped at q_pick, let go at q_place."""
-    held = np.linalg.inv(_link5(arm, q_pick)) @ cube_pose
-    return _link5(arm, q_place) @ held
+    held = np.linalg.inv(link5_frame(arm, q_pick)) @ cube_pose
+    return link5_frame(arm, q_place) @ held
 
 
 def placement_error(transfer: Transfer, released: np.ndarray) -> str | None:
@@ -85,7 +81,7 @@ def reference_candidate(arm: Arm, transfer: Transfer, reference, index: int
     offset = np.array([r - tcp_r, z - grasp[2]])
     grip = Grip(float(offset @ d), float(offset @ u))
     candidate = Candidate(float(grasp[3]), float(release[3]), grip, grasp, release, q_pick,
-                          q_place, legs_pick[-1], legs_place[-1], 0.0,
+                          q_place, 0.0,
                           float(face_cover(grasp[3], grip.along, grip.up)), reference=True)
     return (candidate, legs_pick, legs_place), ""
 

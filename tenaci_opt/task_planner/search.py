@@ -126,6 +126,7 @@ class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
+        self.references: dict[tuple, tuple] = {}  # (transfer key, step index) -> candidate, note
         self.reference = reference_transfers(task, arm, program)
         self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
                                                          if c.finish is not None]
@@ -147,7 +148,10 @@ class _Search:
         key = (transfer.cube, round(transfer.turn, 6), round(transfer.tilt, 6),
                tuple(np.round(transfer.place.position, 5)),
                tuple((o.name, *np.round(o.position, 5)) for o in transfer.before))
-        reference, note = reference_candidate(self.arm, transfer, self.reference, index)
+        if (key, index) not in self.references:
+            self.references[key, index] = reference_candidate(self.arm, transfer,
+                                                              self.reference, index)
+        reference, note = self.references[key, index]
         key = (*key, index if reference is not None else -1)
         if key not in self.cache:
             self.cache[key] = clear_candidates(self.arm, transfer,

@@ -64,9 +64,6 @@ class Transfer:
         """The world once the cube is let go at its place."""
         return (*self.during, self.place)
 
-    def describe(self) -> str:
-        x, y = self.place.position[:2]
-        return f"{self.cube} ({self.field}) {self.action} to ({x:.3f}, {y:.3f})"
 
 
 def cube_resting(cube: SceneObject, x: float, y: float, bottom: float, red: str) -> SceneObject:

@@ -19,7 +19,7 @@ from ..arm import Arm
 from ..collision import Attachment
 from ..plan import Plan
 from ..program.world import support_height
-from ..robot_geometry import GRIPPER_BODIES, body_frames
+from ..robot_geometry import GRIPPER_BODIES, link5_frame
 from ..scene import Scene, SceneObject
 from ..shapes import transform
 
@@ -45,10 +45,6 @@ class GripperEvent:
 
     def to_dict(self) -> dict:
         return {"stage": self.stage, "event": self.kind, "object": self.obj}
-
-
-def _link5(arm: Arm, q) -> np.ndarray:
-    return body_frames(arm, np.asarray(q, float), 0.0).frames["link5"]
 
 
 def _distance_to_box(point: np.ndarray, obj: SceneObject) -> float:
@@ -96,7 +92,7 @@ def replay(plan: Plan, arm: Arm, scene: Scene) -> tuple[list[StageContext], list
     for k, stage in enumerate(plan.stages):
         contexts.append((opening, carried, tuple(objects.values())))
         allowed: set[tuple[str, str]] = set()
-        link5 = _link5(arm, stage.q[-1])
+        link5 = link5_frame(arm, stage.q[-1])
         if stage.gripper < opening - _CHANGE and carried is None:
             tcp = (link5 @ _TCP_IN_LINK5)[:3]
             candidates = [(o, _distance_to_box(tcp, o)) for o in objects.values() if o.graspable]
