@@ -36,7 +36,7 @@ def one_layout(path: str) -> dict:
     from tenaci_opt.planners.optimised import OptimisedPlanner
     from tenaci_opt.program.task_file import load_task
     from tenaci_opt.program.tasks import build_program, task_scene
-    from tenaci_opt.task_planner.search import choose_stops
+    from tenaci_opt.task_planner.search import TaskInfeasibleError, choose_stops
     from tenaci_opt.verify import verify_plan
 
     arm = Arm.default()
@@ -45,17 +45,22 @@ def one_layout(path: str) -> dict:
     row = {"layout": Path(path).stem, "kind": task.kind}
     started = time.perf_counter()
     try:
-        choose_stops(task, arm)
-        row["search_s"] = time.perf_counter() - started
-    except TenaciError as exc:
-        row.update(search_s=time.perf_counter() - started, status="refused", reason=str(exc))
-    started = time.perf_counter()
-    try:
         plan = plan_task(path, planner, arm).plan
+    except TaskInfeasibleError as exc:
+        # the refusal's own time: the search alone, given the scene and program as in plan
+        scene, program = task_scene(task), build_program(task, arm)
+        started = time.perf_counter()
+        try:
+            choose_stops(task, arm, scene, program)
+        except TaskInfeasibleError:
+            pass
+        row.update(search_s=time.perf_counter() - started, status="refused", reason=str(exc))
+        return row
     except TenaciError as exc:
-        row.update(status=row.get("status", "error"), reason=row.get("reason", str(exc)))
+        row.update(status="error", reason=str(exc))
         return row
     row["plan_s"] = time.perf_counter() - started
+    row["search_s"] = plan.settings["task_planner"]["planning_s"]
     report = plan.settings["optimiser"]
     fallbacks = report["fallbacks"]
     if not plan.verification.passed:

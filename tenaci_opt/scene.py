@@ -8,6 +8,7 @@ cube's red face is named relative to the base: front (away), back (towards), up,
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -62,6 +63,12 @@ class SceneObject:
         return [p.moved(self.pose) for p in self.primitives]
 
     def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self._bounds
+        return lo.copy(), hi.copy()
+
+    @functools.cached_property
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # an object never moves (moved_to makes a new one), so its box is worked out once
         los, his = [], []
         for p in self.world_primitives():
             reach = np.abs(p.pose[:3, :3]) @ p.half_extents

@@ -7,6 +7,7 @@ clear ones.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -15,7 +16,8 @@ import numpy as np
 from ..arm import Arm
 from ..ik import BRANCH_NAMES
 from .estimate import travel_bound
-from .grip import GRIP_STEP, Grip, GripTable, face_cover, grip_table, holds, tcp_for_centre
+from .grip import (GRIP_STEP, Grip, GripTable, face_cover, fingers_above_bottom, grip_table,
+                   holds, tcp_for_centre)
 from .transfer import Transfer, radial_frame
 
 PITCH_STEP = 0.05  # rad between the grasp pitches tried
@@ -76,8 +78,11 @@ def legs_above(arm: Arm, poses: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Pool:
     """A transfer's reachable candidates as arrays, in order of their bound (`seconds`):
-    the grasp and release poses (n, 4) and the legs above them (n, heights, 4)."""
+    the grasp and release poses (n, 4) and the legs above them (n, heights, 4); `rows` are
+    their grips' indices in `table`."""
 
+    table: GripTable
+    rows: np.ndarray
     pitch: np.ndarray
     grip_along: np.ndarray
     grip_up: np.ndarray
@@ -99,6 +104,15 @@ class Pool:
                          self.legs_place[i, 0], float(self.seconds[i]), float(self.cover[i]))
 
 
+@functools.lru_cache(maxsize=256)
+def _grasps(arm: Arm, centre: tuple[float, ...], table: GripTable
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Every grip of `table` on a cube standing at `centre`: tool poses (n, 4) and the legs
+    above them (n, heights, 4). Kept: every transfer of a cube from one place grasps it alike."""
+    poses = _tool_poses(np.array(centre), table.pitch, table.along, table.up)
+    return poses, legs_above(arm, poses).swapaxes(0, 1)
+
+
 def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None = None) -> Pool:
     """Every reachable candidate of the grips in `table` (default: the whole `grip_table`),
     in order of the bound of its own time."""
@@ -106,18 +120,19 @@ def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None =
     turn = transfer.turn + transfer.tilt
     place_pitch = table.pitch + turn
     rows = np.flatnonzero((place_pitch >= PITCH_RANGE[0] - 1e-9)
-                          & (place_pitch <= PITCH_RANGE[1] + 1e-9))
+                          & (place_pitch <= PITCH_RANGE[1] + 1e-9)
+                          & fingers_above_bottom(place_pitch, table.along, table.up))
     pitch, along, up = table.pitch[rows], table.along[rows], table.up[rows]
-    picks = _tool_poses(transfer.pick.position, pitch, along, up)
+    picks, legs_pick = _grasps(arm, tuple(np.round(transfer.pick.position, 9)), table)
+    picks, legs_pick = picks[rows], legs_pick[rows]
     places = _tool_poses(transfer.released.position, pitch + turn, along, up)
-    legs_pick = legs_above(arm, picks).swapaxes(0, 1)
     legs_place = legs_above(arm, places).swapaxes(0, 1)
     ok = np.all(np.isfinite(legs_pick), axis=(1, 2)) & np.all(np.isfinite(legs_place),
                                                                axis=(1, 2))
     bound = travel_bound(arm.limits, legs_pick[:, 0], legs_place[:, 0])
     cover = table.cover[rows]
     order = np.flatnonzero(ok)[np.lexsort((-cover[ok], np.round(bound[ok], 3)))]
-    return Pool(pitch[order], along[order], up[order], cover[order], turn,
+    return Pool(table, rows[order], pitch[order], along[order], up[order], cover[order], turn,
                 picks[order], places[order], legs_pick[order], legs_place[order],
                 bound[order])
 

@@ -6,7 +6,7 @@ and reach the stops. The clear ones are then timed with ruckig (`estimate.rest_t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -20,15 +20,16 @@ from .contacts import (
     ROOMY,
     Miss,
     Surroundings,
-    arm_misses,
+    arm_poses,
     finger_pairs,
     object_miss,
+    pose_misses,
     world_of,
 )
 from .estimate import rest_to_rest
 from .transfer import Transfer
 
-BATCH = 24  # candidates checked at once
+BATCH = 8  # candidates checked at once (then twice as many, and so on)
 ENOUGH = 4  # clear candidates kept per transfer for the ranking
 REFINE = 0.002  # m: a transfer with nothing clear is searched more finely about misses this near
 
@@ -94,20 +95,25 @@ class Verdict:
     roomy: bool
 
 
-def check(checks: list[Phase], legs_pick: np.ndarray, legs_place: np.ndarray
-          ) -> list[Verdict]:
-    """Per candidate (legs (n, heights, 4) at pick and place): its worst contact in the first
-    check it fails, or that it passes them all (and whether with room)."""
-    n = legs_pick.shape[0]
+def check(checks: list[Phase], legs: np.ndarray) -> list[Verdict]:
+    """Per candidate (legs (n, heights, 4) at the end these checks are of): its worst contact
+    in the first check it fails, or that it passes them all (and whether with room)."""
+    n = legs.shape[0]
     misses: list[Miss | None] = [None] * n
     roomy = [True] * n
+    if not n or not checks:
+        return [Verdict(None, True)] * n
+    # the arm at every leg height and opening at once: (openings, n, heights, solids, 4, 4)
+    openings = sorted({phase.opening for phase in checks})
+    poses = arm_poses(checks[0].world, np.broadcast_to(legs, (len(openings), *legs.shape)),
+                      np.reshape(openings, (-1, 1, 1)))
     for phase in checks:
         alive = [k for k in range(n) if misses[k] is None]
         if not alive:
             break
-        legs = legs_pick if phase.end == "pick" else legs_place
-        q = legs[alive][:, list(phase.heights)].reshape(-1, 4)
-        found = arm_misses(phase.world, q, phase.opening, phase.where, phase.allowed, ROOMY)
+        pose = poses[openings.index(phase.opening)][alive][:, list(phase.heights)]
+        found = pose_misses(phase.world, pose.reshape(-1, *pose.shape[-3:]), phase.where,
+                            phase.allowed, ROOMY)
         count = len(phase.heights)
         for i, k in enumerate(alive):
             for h, miss in zip(phase.heights, found[i * count:(i + 1) * count], strict=True):
@@ -123,25 +129,74 @@ def check(checks: list[Phase], legs_pick: np.ndarray, legs_place: np.ndarray
                                                                           strict=True)]
 
 
-def cube_path_miss(transfer: Transfer) -> Miss | None:
-    """The carried cube's own contacts along both legs (the same for every candidate)."""
+@dataclass
+class Grasps:
+    """What the checks learn of grasping a cube, kept between transfers: every transfer of a
+    cube from one world state (to any site, turned or not) grasps and lifts it alike.
+    Keys: (cube, the world's objects before the grasp), and the grip table."""
+
+    verdicts: dict[tuple, dict[int, Verdict]] = field(default_factory=dict)  # by grip row
+    lifts: dict[tuple, Miss | None] = field(default_factory=dict)  # the cube's own lift
+
+    def verdicts_of(self, transfer: Transfer, table) -> dict[int, Verdict]:
+        return self.verdicts.setdefault((transfer.pick, tuple(transfer.before), table), {})
+
+    def lift_miss(self, transfer: Transfer) -> Miss | None:
+        key = (transfer.pick, tuple(transfer.before))
+        if key not in self.lifts:
+            self.lifts[key] = _path_miss(transfer, transfer.pick, transfer.supports_pick,
+                                         "lifted")
+        return self.lifts[key]
+
+
+def check_both(checks: list[Phase], legs_pick: np.ndarray, legs_place: np.ndarray,
+               known: dict[int, Verdict], rows: np.ndarray) -> list[Verdict]:
+    """Per candidate: the grasp's checks, then the release's where the grasp is clear.
+    `known` holds the grasp's verdicts by grip row (`rows`, one per candidate; -1: not kept),
+    and is filled in."""
+    n = legs_pick.shape[0]
+    todo = [k for k in range(n) if rows[k] < 0 or rows[k] not in known]
+    found = dict(zip(todo, check([c for c in checks if c.end == "pick"], legs_pick[todo]),
+                     strict=True))
+    known.update({int(rows[k]): verdict for k, verdict in found.items() if rows[k] >= 0})
+    picks = [found[k] if k in found else known[rows[k]] for k in range(n)]
+    alive = [k for k in range(n) if picks[k].miss is None]
+    places = dict(zip(alive, check([c for c in checks if c.end == "place"], legs_place[alive]),
+                      strict=True))
+    return [picks[k] if k not in places else Verdict(places[k].miss,
+                                                     picks[k].roomy and places[k].roomy)
+            for k in range(n)]
+
+
+def _path_miss(transfer: Transfer, source: SceneObject, supports: frozenset[str],
+               where: str) -> Miss | None:
+    """The carried cube's worst contact along one leg, from `source` up."""
     worst = None
-    for source, supports, where in ((transfer.pick, transfer.supports_pick, "lifted"),
-                                    (transfer.released, transfer.supports_place, "lowered")):
-        for h in LEG_HEIGHTS:
-            miss = object_miss(_cube_lifted(source, h), transfer.during, supports,
-                               f"as it is {where}", body=f"carried {transfer.cube}")
-            if miss is not None and (worst is None or miss.shortfall > worst.shortfall):
-                worst = miss
+    for h in LEG_HEIGHTS:
+        miss = object_miss(_cube_lifted(source, h), transfer.during, supports,
+                           f"as it is {where}", body=f"carried {transfer.cube}")
+        if miss is not None and (worst is None or miss.shortfall > worst.shortfall):
+            worst = miss
     return worst
 
 
+def cube_path_miss(transfer: Transfer, grasps: Grasps) -> Miss | None:
+    """The carried cube's own contacts along both legs (the same for every candidate)."""
+    misses = [m for m in (grasps.lift_miss(transfer),
+                          _path_miss(transfer, transfer.released, transfer.supports_place,
+                                     "lowered")) if m is not None]
+    return max(misses, key=lambda m: m.shortfall, default=None)
+
+
 def clear_candidates(arm: Arm, transfer: Transfer,
-                     extra: list[tuple[Candidate, np.ndarray, np.ndarray]] = ()) -> Checked:
+                     extra: list[tuple[Candidate, np.ndarray, np.ndarray]] = (),
+                     grasps: Grasps | None = None) -> Checked:
     """The fastest clear candidates (at most ENOUGH, plus any clear `extra` ones), checked a
     batch at a time in order of their bound, those with room where there are any; the
-    nearest miss when none is clear."""
-    cube_miss = cube_path_miss(transfer)
+    nearest miss when none is clear. `grasps` keeps what is learnt of the grasp between
+    calls."""
+    grasps = Grasps() if grasps is None else grasps
+    cube_miss = cube_path_miss(transfer, grasps)
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
     roomy, tight, nearest, tried, reference_miss = [], [], None, 0, None
@@ -160,27 +215,37 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         if nearest is None or miss.shortfall < nearest.shortfall:
             nearest = miss
 
-    checks = phases(arm, transfer)
-    for candidate, legs_pick, legs_place in extra:
-        record(candidate, check(checks, legs_pick[None], legs_place[None])[0])
-        tried += 1
     pool = enumerate_candidates(arm, transfer)
-    start, size = 0, BATCH
-    while start < len(pool) and len([c for c in roomy if not c.reference]) < ENOUGH:
-        batch = range(start, min(start + size, len(pool)))
-        start, size = start + len(batch), 2 * size  # a pool that keeps failing: larger calls
-        tried += len(batch)
-        verdicts = check(checks, pool.legs_pick[batch.start:batch.stop],
-                         pool.legs_place[batch.start:batch.stop])
-        for i, verdict in zip(batch, verdicts, strict=True):
-            record(pool.candidate(i), verdict)
+    if not len(pool) and not extra:
+        return Checked((), None, 0)
+    checks = phases(arm, transfer)
+
+    def check_pool(pool, part=slice(None), first=()):
+        """The pool's candidates in `part`, after the `first` ones (not in the pool)."""
+        known = grasps.verdicts_of(transfer, pool.table)
+        legs_pick = np.concatenate([np.reshape([e[1] for e in first], (-1, *pool.legs_pick.shape[1:])),
+                                    pool.legs_pick[part]])
+        legs_place = np.concatenate([np.reshape([e[2] for e in first], (-1, *pool.legs_place.shape[1:])),
+                                     pool.legs_place[part]])
+        rows = np.concatenate([np.full(len(first), -1), pool.rows[part]])
+        return check_both(checks, legs_pick, legs_place, known, rows)
+
+    start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
+    while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
+        batch = slice(start, min(start + size, len(pool)))
+        start, size = batch.stop, 2 * size  # a pool that keeps failing: larger calls
+        candidates = [e[0] for e in first] + [pool.candidate(i)
+                                              for i in range(batch.start, batch.stop)]
+        tried += len(candidates)
+        for candidate, verdict in zip(candidates, check_pool(pool, batch, first), strict=True):
+            record(candidate, verdict)
+        first = []
     if not roomy and not tight and near_misses:
         near_misses.sort(key=lambda item: item[0])
         refined = enumerate_candidates(arm, transfer, around([c for _, c in near_misses]))
         tried += len(refined)
-        if len(refined):
-            for i, verdict in enumerate(check(checks, refined.legs_pick, refined.legs_place)):
-                record(refined.candidate(i), verdict)
+        for i, verdict in enumerate(check_pool(refined) if len(refined) else []):
+            record(refined.candidate(i), verdict)
     clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place))
              for c in (roomy or tight)[:ENOUGH + 1]]
     clear.sort(key=lambda c: c.rank)

@@ -76,46 +76,89 @@ class Surroundings:
     hi: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class _ObjectBoxes:
+    """One object's solids (FCL objects, owners) and boxes, as `Surroundings` holds them."""
+
+    solids: list
+    owners: tuple[str, ...]
+    centres: np.ndarray
+    axes: np.ndarray
+    halves: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
 # Each object's solids, built once: a transfer's checks meet the same objects in many worlds.
-_SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_BOXES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _boxes_of(obj: SceneObject) -> _ObjectBoxes:
+    if obj not in _BOXES:
+        solids = static_solids([obj])
+        primitives = obj.world_primitives()
+        _BOXES[obj] = _ObjectBoxes(
+            solids, tuple(obj.name for _ in primitives),
+            np.array([p.pose[:3, 3] for p in primitives]).reshape(-1, 3),
+            np.array([p.pose[:3, :3] for p in primitives]).reshape(-1, 3, 3),
+            np.array([p.half_extents for p in primitives]).reshape(-1, 3),
+            np.array([s.lo for s in solids]).reshape(-1, 3),
+            np.array([s.hi for s in solids]).reshape(-1, 3))
+    return _BOXES[obj]
 
 
 def _solids_of(obj: SceneObject) -> list:
-    if obj not in _SOLIDS:
-        _SOLIDS[obj] = static_solids([obj])
-    return _SOLIDS[obj]
+    return _boxes_of(obj).solids
 
 
 def world_of(arm: Arm, objects) -> Surroundings:
     """The surroundings of `objects` and the board."""
-    primitives = [(o.name, p) for o in objects for p in o.world_primitives()]
-    statics = [solid for o in objects for solid in _solids_of(o)]
+    boxes = [_boxes_of(o) for o in objects]
+
+    def joined(field: str, shape: tuple[int, ...]) -> np.ndarray:
+        parts = [getattr(b, field) for b in boxes]
+        return np.concatenate(parts) if parts else np.zeros((0, *shape))
+
     return Surroundings(
         CollisionWorld(arm, (), near=_NEAR, robot=_ROBOT),
-        tuple(name for name, _ in primitives), tuple(s.fcl_object for s in statics),
-        np.array([p.pose[:3, 3] for _, p in primitives]).reshape(-1, 3),
-        np.array([p.pose[:3, :3] for _, p in primitives]).reshape(-1, 3, 3),
-        np.array([p.half_extents for _, p in primitives]).reshape(-1, 3),
-        np.array([s.lo for s in statics]).reshape(-1, 3),
-        np.array([s.hi for s in statics]).reshape(-1, 3))
+        tuple(name for b in boxes for name in b.owners),
+        tuple(s.fcl_object for b in boxes for s in b.solids),
+        joined("centres", (3,)), joined("axes", (3, 3)), joined("halves", (3,)),
+        joined("lo", (3,)), joined("hi", (3,)))
+
+
+def _lowest_points(pose: np.ndarray, box_halves: np.ndarray, cylinders: np.ndarray,
+                   is_box: np.ndarray) -> np.ndarray:
+    """(..., solids) height of each solid's lowest point (a box's lowest corner, a cylinder's
+    lowest rim point) at world poses (..., solids, 4, 4): its distance to the board, the plane
+    z = 0, exactly (FCL's box-to-box depth is unreliable for a face resting on a face)."""
+    up = pose[..., 2, :3]  # each solid's axes' heights (..., solids, 3)
+    reach = np.einsum("...sj,sj->...s", np.abs(up), box_halves)
+    axis_z = np.abs(up[..., 2])
+    rim = axis_z * cylinders[:, 1] / 2 + cylinders[:, 0] * np.sqrt(
+        np.maximum(1.0 - axis_z ** 2, 0.0))
+    return pose[..., 2, 3] - np.where(is_box, reach, rim)
 
 
 def _floor_contacts(pose: np.ndarray, allowed: frozenset, required: float
                     ) -> list[tuple[int, str, str, float]]:
     """(sample, body, "floor", height) for each solid of the arm (world poses (n, solids, 4,
-    4)) whose lowest point is below `required`: the board is the plane z = 0, so its distance
-    is that height, exactly (a box's lowest corner; a cylinder's lowest rim point), which FCL
-    would compute pair by pair."""
-    up = pose[..., 2, :3]  # each solid's axes' heights (n, solids, 3)
-    reach = np.einsum("nsj,sj->ns", np.abs(up), _BOX_HALVES)
-    axis_z = np.abs(up[..., 2])
-    rim = axis_z * _CYLINDERS[:, 1] / 2 + _CYLINDERS[:, 0] * np.sqrt(
-        np.maximum(1.0 - axis_z ** 2, 0.0))
-    lowest = pose[..., 2, 3] - np.where(_IS_BOX, reach, rim)
+    4)) whose lowest point is below `required`."""
+    lowest = _lowest_points(pose, _BOX_HALVES, _CYLINDERS, _IS_BOX)
     k, s = np.nonzero(lowest < required)
     return [(int(a), _ROBOT[b].body, "floor", float(lowest[a, b])) for a, b in zip(k, s,
                                                                                   strict=True)
             if (_ROBOT[b].body, "floor") not in allowed]
+
+
+def _object_height(obj: SceneObject) -> float:
+    """The height of an object's lowest point above the board."""
+    primitives = obj.world_primitives()
+    is_box = np.array([p.kind == "box" for p in primitives])
+    halves = np.array([p.half_extents if p.kind == "box" else np.zeros(3) for p in primitives])
+    cylinders = np.array([p.size if p.kind == "cylinder" else (0.0, 0.0) for p in primitives])
+    return float(_lowest_points(np.array([p.pose for p in primitives]), halves, cylinders,
+                                is_box).min())
 
 
 def _object_contacts(around: Surroundings, pose: np.ndarray, allowed: frozenset,
@@ -130,10 +173,14 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, allowed: frozenset,
     halves = _HALVES
     checked = _checked_pairs(around.owners, allowed)
     lo, hi = world_aabb_of(pose, halves)
-    gap = np.maximum(around.lo[None, None] - hi[:, :, None], lo[:, :, None] - around.hi[None, None])
-    k, s, t = np.nonzero(np.all(gap < required, axis=-1) & checked[None])
+    # pairs whose boxes come near for some sample first: most objects are far from the arm
+    solid, static = np.nonzero(_near(lo.min(axis=0)[:, None], hi.max(axis=0)[:, None],
+                                     around.lo[None], around.hi[None], required) & checked)
+    k, pair = np.nonzero(_near(lo[:, solid], hi[:, solid], around.lo[static],
+                               around.hi[static], required))
     if not k.size:
         return []
+    s, t = solid[pair], static[pair]  # sorted by sample, then solid
     apart = separated(pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s] + required,
                       around.centres[t], around.axes[t], around.halves[t])
     request = fcl.DistanceRequest(enable_signed_distance=True)
@@ -151,6 +198,12 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, allowed: frozenset,
     return found
 
 
+def _near(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray,
+          required: float) -> np.ndarray:
+    """Whether boxes a and b (bounds (..., 3), broadcast together) come within `required`."""
+    return np.all(np.maximum(lo_b - hi_a, lo_a - hi_b) < required, axis=-1)
+
+
 @functools.lru_cache(maxsize=256)
 def _checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
     """(solids, statics) bool: the pairs of an arm's solid and an object's not allowed."""
@@ -164,16 +217,23 @@ def world_aabb_of(poses: np.ndarray, halves: np.ndarray) -> tuple[np.ndarray, np
     return poses[..., :3, 3] - reach, poses[..., :3, 3] + reach
 
 
-def arm_misses(around: Surroundings, q: np.ndarray, opening: float, where: str,
-               allowed: frozenset = frozenset(), required: float = ROOMY
-               ) -> list[Miss | None]:
-    """Per configuration of q (n, 4): the worst contact the arm (no carried object) makes
-    with the surroundings closer than `required`, or None; `allowed` pairs are not checked."""
-    q = np.atleast_2d(q)
-    pose = np.stack(around.world.solid_poses(q, opening, None)[1], axis=1)  # (n, solids, 4, 4)
+def arm_poses(around: Surroundings, q: np.ndarray, opening) -> np.ndarray:
+    """(..., solids, 4, 4) world poses of the arm's solids at configurations q (..., 4) with
+    the gripper's opening (m, broadcast to q's batch)."""
+    q = np.asarray(q, float)
+    flat_opening = np.broadcast_to(np.asarray(opening, float), q.shape[:-1]).reshape(-1)
+    poses = around.world.solid_poses(q.reshape(-1, 4), flat_opening, None)[1]
+    return np.stack(poses, axis=1).reshape(*q.shape[:-1], len(_ROBOT), 4, 4)
+
+
+def pose_misses(around: Surroundings, pose: np.ndarray, where: str,
+                allowed: frozenset = frozenset(), required: float = ROOMY) -> list[Miss | None]:
+    """Per sample of the arm's solids' poses (n, solids, 4, 4): the worst contact the arm (no
+    carried object) makes with the surroundings closer than `required`, or None; `allowed`
+    pairs are not checked."""
     contacts = [*_object_contacts(around, pose, allowed | ALWAYS_ALLOWED, required),
                 *_floor_contacts(pose, allowed, required)]
-    worst: list[Miss | None] = [None] * len(q)
+    worst: list[Miss | None] = [None] * len(pose)
     for k, body, obj, distance in contacts:
         miss = Miss(body, obj, distance, required, where)
         if worst[k] is None or miss.shortfall > worst[k].shortfall:
@@ -181,21 +241,35 @@ def arm_misses(around: Surroundings, q: np.ndarray, opening: float, where: str,
     return worst
 
 
+def arm_misses(around: Surroundings, q: np.ndarray, opening: float, where: str,
+               allowed: frozenset = frozenset(), required: float = ROOMY
+               ) -> list[Miss | None]:
+    """`pose_misses` at configurations q (n, 4) with this opening."""
+    return pose_misses(around, arm_poses(around, np.atleast_2d(q), opening), where, allowed,
+                       required)
+
+
 def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
                 body: str | None = None) -> Miss | None:
     """The worst contact of `obj` (a carried cube at one pose) with `objects` and the floor:
     its supports may touch it up to the tolerance, nothing else may come within the buffer."""
-    mine = _solids_of(obj)
+    mine = _boxes_of(obj)
+    others = [_boxes_of(o) for o in objects if o.name != obj.name]
+    solids = [solid for boxes in others for solid in boxes.solids]
+    near = _near(mine.lo.min(axis=0), mine.hi.max(axis=0),
+                 np.concatenate([b.lo for b in others]), np.concatenate([b.hi for b in others]),
+                 _NEAR) if others else []
     request = fcl.DistanceRequest(enable_signed_distance=True)
     worst = None
-    others = [solid for o in (FLOOR, *objects) if o.name != obj.name for solid in _solids_of(o)]
-    for other in others:
-        if np.any(other.lo > mine[0].hi + _NEAR) or np.any(mine[0].lo > other.hi + _NEAR):
-            continue
-        for solid in mine:
+    height = _object_height(obj)
+    required = -CONTACT_TOLERANCE if FLOOR.name in supports else LEG_BUFFER
+    if height < required:
+        worst = Miss(body or obj.name, FLOOR.name, height, required, where)
+    for other in (solids[i] for i in np.flatnonzero(near)):
+        required = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
+        for solid in mine.solids:
             distance = fcl.distance(solid.fcl_object, other.fcl_object, request,
                                     fcl.DistanceResult())
-            required = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
             if distance < required:
                 miss = Miss(body or obj.name, other.owner, distance, required, where)
                 if worst is None or miss.shortfall > worst.shortfall:

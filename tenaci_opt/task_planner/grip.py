@@ -27,6 +27,10 @@ _pad_hi = _pad.pose[:3, 3] + _pad.half_extents
 PAD_ALONG = (FINGER_X + _pad_lo[0] - tcp_from_link5()[0, 3], FINGER_X + _pad_hi[0]
              - tcp_from_link5()[0, 3])
 PAD_UP = (float(_pad_lo[2]), float(_pad_hi[2]))
+# The finger's corners in the TCP frame's (along, up) plane: none may reach below the cube.
+_FINGER_CORNERS = np.array([(FINGER_X + x - tcp_from_link5()[0, 3], z)
+                            for x in (_pad_lo[0], _pad_hi[0]) for z in (_pad_lo[2], _pad_hi[2])])
+BELOW_BOTTOM = 0.001  # m the fingers may reach below the cube's bottom (the contact tolerance)
 MIN_COVER = 0.4  # of a side face under the pads: less and the cube may turn in the grip
 GRIP_STEP = 0.005  # m between the grip points tried
 _FACE_SAMPLES = 9  # per side of the face, for its covered share
@@ -78,11 +82,23 @@ def tcp_to_cube(pitch, along, up) -> np.ndarray:
     return np.linalg.norm(np.maximum(offset - CUBE_SIZE / 2, 0.0), axis=-1)
 
 
+def fingers_above_bottom(pitch, along, up) -> np.ndarray:
+    """(...,) the fingers stay above the bottom of an upright cube held at this pitch and
+    grip: lower, they would press into whatever supports it."""
+    d, u = directions(pitch)
+    relative_along = _FINGER_CORNERS[:, 0] - np.asarray(along, float)[..., None]
+    relative_up = _FINGER_CORNERS[:, 1] - np.asarray(up, float)[..., None]
+    height = relative_along * d[..., 1:] + relative_up * u[..., 1:]  # about the centre
+    return height.min(axis=-1) >= -CUBE_SIZE / 2 - BELOW_BOTTOM
+
+
 def holds(pitch, along, up) -> np.ndarray:
-    """(...,) the pads cover enough of the cube, and the TCP is near enough for the
-    verification to see the cube grasped (within `GRASP_REACH` of it, less a margin)."""
-    return (face_cover(pitch, along, up) >= MIN_COVER) & (tcp_to_cube(pitch, along, up)
-                                                          <= GRASP_REACH - 0.002)
+    """(...,) the pads cover enough of the cube, the fingers stay above its bottom, and the
+    TCP is near enough for the verification to see the cube grasped (within `GRASP_REACH` of
+    it, less a margin)."""
+    return ((face_cover(pitch, along, up) >= MIN_COVER)
+            & fingers_above_bottom(pitch, along, up)
+            & (tcp_to_cube(pitch, along, up) <= GRASP_REACH - 0.002))
 
 
 @dataclass(frozen=True, eq=False)

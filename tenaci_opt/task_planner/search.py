@@ -28,7 +28,7 @@ from ..program.world import support_height
 from ..scene import Scene, SceneObject
 from ..verify.events import supports
 from .candidates import Candidate
-from .checks import Checked, clear_candidates
+from .checks import Checked, Grasps, clear_candidates
 from .placement import reference_candidate, reference_transfers
 from .ranking import Step, ranked
 from .sites import free_sites
@@ -126,6 +126,7 @@ class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
+        self.grasps = Grasps()
         self.references: dict[tuple, tuple] = {}  # (transfer key, step index) -> candidate, note
         self.reference = reference_transfers(task, arm, program)
         self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
@@ -155,7 +156,8 @@ class _Search:
         key = (*key, index if reference is not None else -1)
         if key not in self.cache:
             self.cache[key] = clear_candidates(self.arm, transfer,
-                                               [reference] if reference is not None else [])
+                                               [reference] if reference is not None else [],
+                                               self.grasps)
         return self.cache[key], note
 
     # -- one cube -----------------------------------------------------------------------

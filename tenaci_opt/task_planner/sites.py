@@ -5,6 +5,7 @@ its grasp and the other at its release)."""
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -20,15 +21,29 @@ NEAREST = 6  # free sites tried per rotation
 _ON_THE_BOARD = -0.005  # m: the reference's grasp heights are for a cube in a holder
 
 
+@functools.lru_cache(maxsize=16)
+def _grid_cells(arm: Arm, board_x: tuple[float, float], board_y: tuple[float, float]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The board's grid cells within REACH (n, 2), and whether the arm reaches a cube on each
+    both facing down and facing straight (n,)."""
+    xs = np.arange(math.ceil(board_x[0] / GRID), math.floor(board_x[1] / GRID) + 1)
+    ys = np.arange(math.ceil(board_y[0] / GRID), math.floor(board_y[1] / GRID) + 1)
+    cells = GRID * np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+    radius = np.hypot(cells[:, 0], cells[:, 1])
+    cells = cells[(radius >= REACH[0]) & (radius <= REACH[1])]
+    both = np.ones(len(cells), dtype=bool)
+    for approach in (FACING_DOWN, FACING_STRAIGHT):
+        poses = np.column_stack([cells, np.full(len(cells), approach.grip_z + _ON_THE_BOARD),
+                                 np.full(len(cells), approach.pitch)])
+        both &= arm.ik_first_valid(poses).valid if len(cells) else both
+    return cells, both
+
+
 def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, float],
                towards: tuple[float, float]) -> list[tuple[float, float]]:
     """Up to NEAREST free grid cells, ordered by the detour through them from `near` to
     `towards`; `reserved` (x, y) sites (other cubes' starts and finishes) are kept clear."""
-    xs = np.arange(math.ceil(scene.board_x[0] / GRID), math.floor(scene.board_x[1] / GRID) + 1)
-    ys = np.arange(math.ceil(scene.board_y[0] / GRID), math.floor(scene.board_y[1] / GRID) + 1)
-    cells = np.array([(x * GRID, y * GRID) for x in xs for y in ys])
-    radius = np.hypot(cells[:, 0], cells[:, 1])
-    cells = cells[(radius >= REACH[0]) & (radius <= REACH[1])]
+    cells, both = _grid_cells(arm, tuple(scene.board_x), tuple(scene.board_y))
     keep = np.ones(len(cells), dtype=bool)
     for obj in objects:
         if obj.kind == "base":
@@ -38,12 +53,7 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
         keep &= np.linalg.norm(gap, axis=1) >= ROOM
     for x, y in reserved:
         keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= ROOM + 0.0145
-    cells = cells[keep]
-    both = np.ones(len(cells), dtype=bool)
-    for approach in (FACING_DOWN, FACING_STRAIGHT):
-        poses = np.column_stack([cells, np.full(len(cells), approach.grip_z + _ON_THE_BOARD),
-                                 np.full(len(cells), approach.pitch)])
-        both &= arm.ik_first_valid(poses).valid if len(cells) else both
+    cells, both = cells[keep], both[keep]
     detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
               + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
     order = np.lexsort((detour, ~both))  # where both grips reach first, then the shortest detour
