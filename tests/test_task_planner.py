@@ -407,3 +407,75 @@ def test_a_refusal_with_nothing_in_reach_says_so():
     message = _refusal(_Intent(cube, (0.0, 0.2), "up", "move"), [])
     assert message.startswith("cube 'far' (cubes[2]): no grasp and release can move it")
     assert message.endswith("no configuration of the arm reaches the grasp and the release")
+
+
+@pytest.mark.parametrize("name", CUBE_TASKS + ["2c-demo-day"])
+def test_no_finger_reaches_below_the_cube_it_holds(arm, searched, name):
+    """At every grasp and release taken, the finger pads (the boxes the verification checks,
+    placed by forward kinematics) stay above the held cube's bottom, less the millimetre of
+    tolerance: lower, they would be pressing into what the cube stands on."""
+    from tenaci_opt.robot_geometry import LEFT_FINGER_BOXES, RIGHT_FINGER_BOXES, body_frames
+    from tenaci_opt.scene import CUBE_SIZE
+    from tenaci_opt.task_planner.grip import BELOW_BOTTOM
+
+    stops = searched(name)
+    corners = np.array([(x, y, z, 1.0) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    held = arm.gripper.opening("hold_cube")
+    for step, taken in zip(stops.steps, stops.chosen, strict=True):
+        for q, cube in ((taken.q_pick, step.transfer.pick), (taken.q_place,
+                                                             step.transfer.released)):
+            frames = body_frames(arm, q, held).frames
+            bottom = cube.position[2] - CUBE_SIZE / 2
+            for finger, boxes in (("finger_left", LEFT_FINGER_BOXES),
+                                  ("finger_right", RIGHT_FINGER_BOXES)):
+                pad = boxes[1]
+                points = frames[finger] @ pad.pose @ (corners * [*pad.half_extents, 1.0]).T
+                assert points[2].min() >= bottom - BELOW_BOTTOM - 1e-6, (name, step.transfer.action)
+
+
+def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm):
+    """The grasp's verdicts kept between transfers of one cube from one world state give each
+    transfer the candidates it gets when checked on its own."""
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.checks import Grasps, clear_candidates
+    from tenaci_opt.task_planner.search import _intents, _Search
+
+    task = load_task(REPO / "tasks" / "2b-demo-day.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    objects = {o.name: o for o in scene.objects}
+    intent = _intents(task)[0]
+    shared = Grasps()
+    sites = [intent.finish, (0.2, 0.075), (0.225, 0.05), (0.15, -0.1)]
+    compared = 0
+    for site in sites:
+        for turn in (0.0, math.pi / 2, -math.pi / 2):
+            transfer = search.transfer(objects, intent, site, turn, objects[intent.cube.name].red,
+                                       "rotate")
+            kept = clear_candidates(arm, transfer, (), shared)
+            fresh = clear_candidates(arm, transfer, (), Grasps())
+            assert [(c.pitch_pick, c.grip) for c in kept.clear] == [
+                (c.pitch_pick, c.grip) for c in fresh.clear]
+            assert (kept.nearest is None) == (fresh.nearest is None)
+            compared += bool(fresh.clear)
+    assert len(shared.verdicts) == 1 and compared >= 3
+
+
+def test_a_cube_resting_on_the_board_does_not_touch_it_deeper_than_it_is(arm):
+    """FCL reports a box resting face down on the board's slab as more than a metre deep in
+    it; the carried cube's check measures the board as a plane: a cube standing on it, at any
+    yaw, touches it at 0, one pushed 2 mm in is 2 mm deep, and where the board is not its
+    support, even touching it is a miss."""
+    from tenaci_opt.scene import make_cube
+    from tenaci_opt.task_planner.contacts import LEG_BUFFER, object_miss
+
+    for yaw in (0.0, 0.11, 1.46, math.pi / 2 + 1e-12):
+        cube = make_cube("c", 0.025, 0.225, 0.0, "up", yaw=yaw)
+        assert object_miss(cube, (), frozenset({"floor"}), "here") is None
+        sunk = make_cube("c", 0.025, 0.225, -0.002, "up", yaw=yaw)
+        miss = object_miss(sunk, (), frozenset({"floor"}), "here")
+        assert miss is not None and miss.obj == "floor"
+        assert miss.distance == pytest.approx(-0.002, abs=1e-9)
+        miss = object_miss(cube, (), frozenset(), "here")
+        assert miss is not None and miss.required == LEG_BUFFER
+        assert miss.distance == pytest.approx(0.0, abs=1e-9)

@@ -13,7 +13,7 @@ import numpy as np
 from ..arm import Arm
 from ..scene import SceneObject
 from ..shapes import transform
-from .candidates import LEG_HEIGHTS, Candidate, around, enumerate_candidates
+from .candidates import LEG_HEIGHTS, Candidate, Pool, around, enumerate_candidates
 from .contacts import (
     AT_STOP,
     LEG_BUFFER,
@@ -62,27 +62,30 @@ class Phase:
     where: str
 
 
-def phases(arm: Arm, transfer: Transfer) -> list[Phase]:
-    """The checks of a transfer's candidates, most telling first."""
+def phases(arm: Arm, transfer: Transfer, end: str) -> list[Phase]:
+    """The checks of a transfer's candidates at one end ("pick" or "place"), most telling
+    first: holding at the stop, along the leg with the cube, then opening and open."""
     gripper = arm.gripper
     opened, held = gripper.opening("open"), gripper.opening("hold_cube")
     between = (opened + held) / 2
-    at_pick = finger_pairs({transfer.cube, *transfer.supports_pick})
-    at_place = finger_pairs({transfer.cube, *transfer.supports_place})
-    up = range(1, len(LEG_HEIGHTS))
-    every = tuple(range(len(LEG_HEIGHTS)))
-    before, after = world_of(arm, transfer.before), world_of(arm, transfer.after)
-    rows = [("pick", (0,), held, before, at_pick, "closing at the grasp"),
-            ("place", (0,), held, world_of(arm, (*transfer.during, transfer.released)),
-             at_place, "at the release")]
-    rows += [("pick", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
-        transfer.pick, LEG_HEIGHTS[h]))), at_pick, "lifting the cube") for h in up]
-    rows += [("place", (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
-        transfer.released, LEG_HEIGHTS[h]))), at_place, "lowering the cube") for h in up]
-    rows += [("pick", every, opened, before, at_pick, "coming down to the grasp"),
-             ("pick", (0,), between, before, at_pick, "closing at the grasp"),
-             ("place", (0,), between, after, at_place, "opening at the release"),
-             ("place", every, opened, after, at_place, "leaving the release")]
+    if end == "pick":
+        cube, supports, at_stop, opening = (transfer.pick, transfer.supports_pick,
+                                            transfer.before, transfer.before)
+        names = ("closing at the grasp", "lifting the cube", "coming down to the grasp",
+                 "closing at the grasp")
+    else:
+        cube, supports, at_stop, opening = (transfer.released, transfer.supports_place,
+                                            (*transfer.during, transfer.released),
+                                            transfer.after)
+        names = ("at the release", "lowering the cube", "leaving the release",
+                 "opening at the release")
+    allowed = finger_pairs({transfer.cube, *supports})
+    opening_world = world_of(arm, opening)
+    rows = [(end, (0,), held, world_of(arm, at_stop), allowed, names[0])]
+    rows += [(end, (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
+        cube, LEG_HEIGHTS[h]))), allowed, names[1]) for h in range(1, len(LEG_HEIGHTS))]
+    rows += [(end, tuple(range(len(LEG_HEIGHTS))), opened, opening_world, allowed, names[2]),
+             (end, (0,), between, opening_world, allowed, names[3])]
     return [Phase(*row) for row in rows]
 
 
@@ -137,6 +140,13 @@ class Grasps:
 
     verdicts: dict[tuple, dict[int, Verdict]] = field(default_factory=dict)  # by grip row
     lifts: dict[tuple, Miss | None] = field(default_factory=dict)  # the cube's own lift
+    checks: dict[tuple, list[Phase]] = field(default_factory=dict)
+
+    def checks_of(self, arm: Arm, transfer: Transfer) -> list[Phase]:
+        key = (transfer.pick, tuple(transfer.before))
+        if key not in self.checks:
+            self.checks[key] = phases(arm, transfer, "pick")
+        return self.checks[key]
 
     def verdicts_of(self, transfer: Transfer, table) -> dict[int, Verdict]:
         return self.verdicts.setdefault((transfer.pick, tuple(transfer.before), table), {})
@@ -149,20 +159,20 @@ class Grasps:
         return self.lifts[key]
 
 
-def check_both(checks: list[Phase], legs_pick: np.ndarray, legs_place: np.ndarray,
+def check_both(pick: list[Phase], place: list[Phase], legs_pick: np.ndarray,
+               legs_place: np.ndarray,
                known: dict[int, Verdict], rows: np.ndarray) -> list[Verdict]:
     """Per candidate: the grasp's checks, then the release's where the grasp is clear.
     `known` holds the grasp's verdicts by grip row (`rows`, one per candidate; -1: not kept),
     and is filled in."""
     n = legs_pick.shape[0]
     todo = [k for k in range(n) if rows[k] < 0 or rows[k] not in known]
-    found = dict(zip(todo, check([c for c in checks if c.end == "pick"], legs_pick[todo]),
+    found = dict(zip(todo, check(pick, legs_pick[todo]),
                      strict=True))
     known.update({int(rows[k]): verdict for k, verdict in found.items() if rows[k] >= 0})
     picks = [found[k] if k in found else known[rows[k]] for k in range(n)]
     alive = [k for k in range(n) if picks[k].miss is None]
-    places = dict(zip(alive, check([c for c in checks if c.end == "place"], legs_place[alive]),
-                      strict=True))
+    places = dict(zip(alive, check(place, legs_place[alive]), strict=True))
     return [picks[k] if k not in places else Verdict(places[k].miss,
                                                      picks[k].roomy and places[k].roomy)
             for k in range(n)]
@@ -196,6 +206,9 @@ def clear_candidates(arm: Arm, transfer: Transfer,
     nearest miss when none is clear. `grasps` keeps what is learnt of the grasp between
     calls."""
     grasps = Grasps() if grasps is None else grasps
+    pool = enumerate_candidates(arm, transfer)
+    if not len(pool) and not extra:
+        return Checked((), None, 0)
     cube_miss = cube_path_miss(transfer, grasps)
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
@@ -215,37 +228,33 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         if nearest is None or miss.shortfall < nearest.shortfall:
             nearest = miss
 
-    pool = enumerate_candidates(arm, transfer)
-    if not len(pool) and not extra:
-        return Checked((), None, 0)
-    checks = phases(arm, transfer)
+    pick_checks, place_checks = grasps.checks_of(arm, transfer), phases(arm, transfer, "place")
 
-    def check_pool(pool, part=slice(None), first=()):
-        """The pool's candidates in `part`, after the `first` ones (not in the pool)."""
-        known = grasps.verdicts_of(transfer, pool.table)
-        legs_pick = np.concatenate([np.reshape([e[1] for e in first], (-1, *pool.legs_pick.shape[1:])),
-                                    pool.legs_pick[part]])
-        legs_place = np.concatenate([np.reshape([e[2] for e in first], (-1, *pool.legs_place.shape[1:])),
-                                     pool.legs_place[part]])
-        rows = np.concatenate([np.full(len(first), -1), pool.rows[part]])
-        return check_both(checks, legs_pick, legs_place, known, rows)
+    def check_rows(pool: Pool, rows: range, first=()):
+        """`first` (candidates outside the pool, with their legs), then the pool's `rows`."""
+        candidates = [e[0] for e in first] + [pool.candidate(i) for i in rows]
+        legs_pick = np.concatenate([[e[1] for e in first], pool.legs_pick[rows]]
+                                   ) if first else pool.legs_pick[rows]
+        legs_place = np.concatenate([[e[2] for e in first], pool.legs_place[rows]]
+                                    ) if first else pool.legs_place[rows]
+        keys = np.concatenate([np.full(len(first), -1), pool.rows[rows]])
+        verdicts = check_both(pick_checks, place_checks, legs_pick, legs_place,
+                              grasps.verdicts_of(transfer, pool.table), keys)
+        for candidate, verdict in zip(candidates, verdicts, strict=True):
+            record(candidate, verdict)
+        return len(candidates)
 
     start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
     while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
-        batch = slice(start, min(start + size, len(pool)))
-        start, size = batch.stop, 2 * size  # a pool that keeps failing: larger calls
-        candidates = [e[0] for e in first] + [pool.candidate(i)
-                                              for i in range(batch.start, batch.stop)]
-        tried += len(candidates)
-        for candidate, verdict in zip(candidates, check_pool(pool, batch, first), strict=True):
-            record(candidate, verdict)
+        rows = range(start, min(start + size, len(pool)))
+        start, size = rows.stop, 2 * size  # a pool that keeps failing: larger calls
+        tried += check_rows(pool, rows, first)
         first = []
     if not roomy and not tight and near_misses:
         near_misses.sort(key=lambda item: item[0])
         refined = enumerate_candidates(arm, transfer, around([c for _, c in near_misses]))
-        tried += len(refined)
-        for i, verdict in enumerate(check_pool(refined) if len(refined) else []):
-            record(refined.candidate(i), verdict)
+        if len(refined):
+            tried += check_rows(refined, range(len(refined)))
     clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place))
              for c in (roomy or tight)[:ENOUGH + 1]]
     clear.sort(key=lambda c: c.rank)

@@ -111,6 +111,12 @@ def _solids_of(obj: SceneObject) -> list:
     return _boxes_of(obj).solids
 
 
+@functools.lru_cache(maxsize=8)
+def _arm_world(arm: Arm) -> CollisionWorld:
+    """The arm's solids and their frames (no objects: `Surroundings` holds those)."""
+    return CollisionWorld(arm, (), near=_NEAR, robot=_ROBOT)
+
+
 def world_of(arm: Arm, objects) -> Surroundings:
     """The surroundings of `objects` and the board."""
     boxes = [_boxes_of(o) for o in objects]
@@ -120,7 +126,7 @@ def world_of(arm: Arm, objects) -> Surroundings:
         return np.concatenate(parts) if parts else np.zeros((0, *shape))
 
     return Surroundings(
-        CollisionWorld(arm, (), near=_NEAR, robot=_ROBOT),
+        _arm_world(arm),
         tuple(name for b in boxes for name in b.owners),
         tuple(s.fcl_object for b in boxes for s in b.solids),
         joined("centres", (3,)), joined("axes", (3, 3)), joined("halves", (3,)),
