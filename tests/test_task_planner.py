@@ -298,12 +298,12 @@ def test_the_floor_is_measured_as_fcl_measures_it(arm):
 
     from tenaci_opt.collision import CollisionWorld
     from tenaci_opt.robot_geometry import BODY_NAMES
-    from tenaci_opt.task_planner.contacts import _floor_contacts, world_of
+    from tenaci_opt.task_planner.contacts import _floor_contacts, floor_checked, world_of
 
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.limits.lower_array * 0.8, arm.limits.upper_array * 0.8, (3000, 4))
     _, poses = world_of(arm, ()).world.solid_poses(q, 0.0, None)
-    mine = _floor_contacts(np.stack(poses, axis=1), frozenset(), 0.002)
+    mine = _floor_contacts(np.stack(poses, axis=1), floor_checked(frozenset()), 0.002)
     everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
     theirs = CollisionWorld(arm, (), near=0.003).clearance(
         q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts

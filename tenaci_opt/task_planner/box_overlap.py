@@ -1,34 +1,46 @@
-"""Which pairs of oriented boxes are certainly apart: the separating-axis test on the 15 axes
-of two boxes, for whole arrays of pairs at once. It only decides which pairs FCL must measure;
-FCL gives every distance that counts."""
+"""How far two oriented boxes reach into each other, for whole arrays of pairs at once: the
+separating-axis test on the 15 axes of two boxes (their 6 face normals and the 9 cross
+products of their edges). The least overlap of their projections over those axes is the
+depth of their penetration, exactly: the shortest move that parts two boxes is along one of
+them. FCL's signed distance is not reliable there (a box resting face down on another was
+reported a metre deep); it measures the pairs that are apart."""
 
 from __future__ import annotations
 
 import numpy as np
 
-_EPS = 1e-9  # keeps near-parallel edges' cross axes from reporting a false separation
+_PARALLEL = 1e-6  # an edges' cross product shorter than this is no axis (a face's covers it)
 
 
-def separated(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
-              centre_b: np.ndarray, axes_b: np.ndarray, half_b: np.ndarray) -> np.ndarray:
-    """(...,) True where box a (centre (..., 3), axes as columns (..., 3, 3), half extents
-    (..., 3)) and box b do not overlap: some axis separates them. Broadcasts over `...`.
-    Grow one box's half extents by r to learn that the two are at least r apart."""
+def penetration(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
+                centre_b: np.ndarray, axes_b: np.ndarray, half_b: np.ndarray) -> np.ndarray:
+    """(...,) how deep box a (centre (..., 3), axes as columns (..., 3, 3), half extents
+    (..., 3)) and box b overlap (m); negative where an axis parts them (by at least that
+    much: a lower bound of their distance, not the distance). Broadcasts over `...`."""
     rotation = np.swapaxes(axes_a, -1, -2) @ axes_b  # b's axes in a's frame
-    spread = np.abs(rotation) + _EPS
+    spread = np.abs(rotation)
     offset = np.einsum("...ji,...j->...i", axes_a, centre_b - centre_a)  # in a's frame
-    apart = np.any(np.abs(offset) > half_a + np.einsum("...ij,...j->...i", spread, half_b),
+    depth = np.min(half_a + np.einsum("...ij,...j->...i", spread, half_b) - np.abs(offset),
                    axis=-1)
     along_b = np.einsum("...i,...ij->...j", offset, rotation)
-    apart |= np.any(np.abs(along_b) > np.einsum("...i,...ij->...j", half_a, spread) + half_b,
-                    axis=-1)
+    depth = np.minimum(depth, np.min(np.einsum("...i,...ij->...j", half_a, spread) + half_b
+                                     - np.abs(along_b), axis=-1))
     for i in range(3):
         i1, i2 = (i + 1) % 3, (i + 2) % 3
         for j in range(3):
             j1, j2 = (j + 1) % 3, (j + 2) % 3
+            length = np.sqrt(np.maximum(1.0 - rotation[..., i, j] ** 2, 0.0))
             reach = (half_a[..., i1] * spread[..., i2, j] + half_a[..., i2] * spread[..., i1, j]
                      + half_b[..., j1] * spread[..., i, j2] + half_b[..., j2] * spread[..., i, j1])
             gap = np.abs(offset[..., i2] * rotation[..., i1, j]
                          - offset[..., i1] * rotation[..., i2, j])
-            apart |= gap > reach
-    return apart
+            overlap = (reach - gap) / np.maximum(length, _PARALLEL)
+            depth = np.where(length > _PARALLEL, np.minimum(depth, overlap), depth)
+    return depth
+
+
+def separated(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
+              centre_b: np.ndarray, axes_b: np.ndarray, half_b: np.ndarray) -> np.ndarray:
+    """(...,) True where box a and box b do not overlap: some axis separates them. Grow one
+    box's half extents by r to learn that the two are at least r apart."""
+    return penetration(centre_a, axes_a, half_a, centre_b, axes_b, half_b) < 0.0

@@ -16,8 +16,16 @@ import numpy as np
 from ..arm import Arm
 from ..ik import BRANCH_NAMES
 from .estimate import travel_bound
-from .grip import (GRIP_STEP, Grip, GripTable, face_cover, fingers_above_bottom, grip_table,
-                   holds, tcp_for_centre)
+from .grip import (
+    GRIP_STEP,
+    Grip,
+    GripTable,
+    face_cover,
+    fingers_above_bottom,
+    grip_table,
+    holds,
+    tcp_for_centre,
+)
 from .transfer import Transfer, radial_frame
 
 PITCH_STEP = 0.05  # rad between the grasp pitches tried

@@ -21,9 +21,12 @@ from .contacts import (
     Miss,
     Surroundings,
     arm_poses,
+    checked_pairs,
+    contacts_at,
     finger_pairs,
+    floor_checked,
     object_miss,
-    pose_misses,
+    solid_count,
     world_of,
 )
 from .estimate import rest_to_rest
@@ -62,7 +65,18 @@ class Phase:
     where: str
 
 
-def phases(arm: Arm, transfer: Transfer, end: str) -> list[Phase]:
+@dataclass(frozen=True, eq=False)
+class EndChecks:
+    """The checks of one end of a transfer, run as one: every phase's objects in one world,
+    each phase measuring only its own, less the pairs it allows."""
+
+    phases: tuple[Phase, ...]
+    world: Surroundings
+    pairs: np.ndarray  # (phases, arm solids, statics) bool: measured in each phase
+    floor: np.ndarray  # (phases, arm solids) bool: the board measured in each phase
+
+
+def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     """The checks of a transfer's candidates at one end ("pick" or "place"), most telling
     first: holding at the stop, along the leg with the cube, then opening and open."""
     gripper = arm.gripper
@@ -86,7 +100,14 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> list[Phase]:
         cube, LEG_HEIGHTS[h]))), allowed, names[1]) for h in range(1, len(LEG_HEIGHTS))]
     rows += [(end, tuple(range(len(LEG_HEIGHTS))), opened, opening_world, allowed, names[2]),
              (end, (0,), between, opening_world, allowed, names[3])]
-    return [Phase(*row) for row in rows]
+    checks = [Phase(*row) for row in rows]
+    objects = list(dict.fromkeys(o for phase in checks for o in phase.world.objects))
+    world = world_of(arm, objects)
+    owner = [o for o in objects for _ in range(solid_count(o))]  # each static's object
+    pairs = np.array([np.array([o in set(phase.world.objects) for o in owner], dtype=bool)[None]
+                      & checked_pairs(world.owners, phase.allowed) for phase in checks])
+    floor = np.array([floor_checked(phase.allowed) for phase in checks])
+    return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor)
 
 
 @dataclass(frozen=True)
@@ -98,38 +119,36 @@ class Verdict:
     roomy: bool
 
 
-def check(checks: list[Phase], legs: np.ndarray) -> list[Verdict]:
+def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
     """Per candidate (legs (n, heights, 4) at the end these checks are of): its worst contact
-    in the first check it fails, or that it passes them all (and whether with room)."""
+    in the first check it fails, or that it passes them all (and whether with room). Every
+    phase of every candidate is measured in one call."""
     n = legs.shape[0]
-    misses: list[Miss | None] = [None] * n
+    if not n:
+        return []
+    phases_ = checks.phases
+    openings = sorted({phase.opening for phase in phases_})
+    poses = arm_poses(checks.world, np.broadcast_to(legs, (len(openings), *legs.shape)),
+                      np.reshape(openings, (-1, 1, 1)))  # (openings, n, heights, solids, 4, 4)
+    rows = np.array([(i, k, h) for i, phase in enumerate(phases_) for k in range(n)
+                     for h in phase.heights])
+    phase_of, candidate, height = rows.T
+    which_opening = np.array([openings.index(phase.opening) for phase in phases_])
+    found = contacts_at(checks.world, poses[which_opening[phase_of], candidate, height],
+                        checks.pairs[phase_of], checks.floor[phase_of], ROOMY)
     roomy = [True] * n
-    if not n or not checks:
-        return [Verdict(None, True)] * n
-    # the arm at every leg height and opening at once: (openings, n, heights, solids, 4, 4)
-    openings = sorted({phase.opening for phase in checks})
-    poses = arm_poses(checks[0].world, np.broadcast_to(legs, (len(openings), *legs.shape)),
-                      np.reshape(openings, (-1, 1, 1)))
-    for phase in checks:
-        alive = [k for k in range(n) if misses[k] is None]
-        if not alive:
-            break
-        pose = poses[openings.index(phase.opening)][alive][:, list(phase.heights)]
-        found = pose_misses(phase.world, pose.reshape(-1, *pose.shape[-3:]), phase.where,
-                            phase.allowed, ROOMY)
-        count = len(phase.heights)
-        for i, k in enumerate(alive):
-            for h, miss in zip(phase.heights, found[i * count:(i + 1) * count], strict=True):
-                if miss is None:
-                    continue
-                roomy[k] = False
-                needed = AT_STOP if h == 0 else LEG_BUFFER
-                if miss.distance < needed:
-                    ruled_out = replace(miss, required=needed)
-                    if misses[k] is None or ruled_out.shortfall > misses[k].shortfall:
-                        misses[k] = ruled_out
-    return [Verdict(miss, miss is None and room) for miss, room in zip(misses, roomy,
-                                                                          strict=True)]
+    first: dict[int, tuple[int, Miss]] = {}  # candidate -> (its first failed phase, worst there)
+    for sample, body, obj, distance in found:
+        i, k = int(phase_of[sample]), int(candidate[sample])
+        roomy[k] = False
+        needed = AT_STOP if height[sample] == 0 else LEG_BUFFER
+        if distance >= needed or (k in first and first[k][0] < i):
+            continue
+        miss = Miss(body, obj, distance, needed, phases_[i].where)
+        if k not in first or first[k][0] > i or miss.shortfall > first[k][1].shortfall:
+            first[k] = (i, miss)
+    return [Verdict(first[k][1], False) if k in first else Verdict(None, roomy[k])
+            for k in range(n)]
 
 
 @dataclass
@@ -140,9 +159,9 @@ class Grasps:
 
     verdicts: dict[tuple, dict[int, Verdict]] = field(default_factory=dict)  # by grip row
     lifts: dict[tuple, Miss | None] = field(default_factory=dict)  # the cube's own lift
-    checks: dict[tuple, list[Phase]] = field(default_factory=dict)
+    checks: dict[tuple, EndChecks] = field(default_factory=dict)
 
-    def checks_of(self, arm: Arm, transfer: Transfer) -> list[Phase]:
+    def checks_of(self, arm: Arm, transfer: Transfer) -> EndChecks:
         key = (transfer.pick, tuple(transfer.before))
         if key not in self.checks:
             self.checks[key] = phases(arm, transfer, "pick")
@@ -159,7 +178,7 @@ class Grasps:
         return self.lifts[key]
 
 
-def check_both(pick: list[Phase], place: list[Phase], legs_pick: np.ndarray,
+def check_both(pick: EndChecks, place: EndChecks, legs_pick: np.ndarray,
                legs_place: np.ndarray,
                known: dict[int, Verdict], rows: np.ndarray) -> list[Verdict]:
     """Per candidate: the grasp's checks, then the release's where the grasp is clear.

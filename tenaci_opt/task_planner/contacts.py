@@ -20,7 +20,7 @@ from ..arm import Arm
 from ..collision import ALWAYS_ALLOWED, FLOOR, CollisionWorld, robot_solids, static_solids
 from ..robot_geometry import GRIPPER_BODIES, body_primitives
 from ..scene import SceneObject
-from .box_overlap import separated
+from .box_overlap import penetration, separated
 
 CONTACT_TOLERANCE = 0.001  # m of penetration allowed between an object and its support
 AT_STOP = 1e-5  # m from everything else at the stop itself: not touching, as the verification
@@ -66,12 +66,13 @@ class Surroundings:
     each as a box: centre (t, 3), axes (t, 3, 3), half extents (t, 3)), and the board."""
 
     world: CollisionWorld  # the arm's solids and their frames
-    owners: tuple[str, ...]
+    objects: tuple[SceneObject, ...]
+    owners: tuple[str, ...]  # per solid
     fcl_objects: tuple
     centres: np.ndarray
     axes: np.ndarray
     halves: np.ndarray
-
+    is_box: np.ndarray  # (t,) the solid is that box (else a cylinder inside it)
     lo: np.ndarray  # (t, 3) the solids' bounding boxes
     hi: np.ndarray
 
@@ -85,6 +86,7 @@ class _ObjectBoxes:
     centres: np.ndarray
     axes: np.ndarray
     halves: np.ndarray
+    is_box: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
 
@@ -102,6 +104,7 @@ def _boxes_of(obj: SceneObject) -> _ObjectBoxes:
             np.array([p.pose[:3, 3] for p in primitives]).reshape(-1, 3),
             np.array([p.pose[:3, :3] for p in primitives]).reshape(-1, 3, 3),
             np.array([p.half_extents for p in primitives]).reshape(-1, 3),
+            np.array([p.kind == "box" for p in primitives], dtype=bool),
             np.array([s.lo for s in solids]).reshape(-1, 3),
             np.array([s.hi for s in solids]).reshape(-1, 3))
     return _BOXES[obj]
@@ -126,11 +129,11 @@ def world_of(arm: Arm, objects) -> Surroundings:
         return np.concatenate(parts) if parts else np.zeros((0, *shape))
 
     return Surroundings(
-        _arm_world(arm),
+        _arm_world(arm), tuple(objects),
         tuple(name for b in boxes for name in b.owners),
         tuple(s.fcl_object for b in boxes for s in b.solids),
         joined("centres", (3,)), joined("axes", (3, 3)), joined("halves", (3,)),
-        joined("lo", (3,)), joined("hi", (3,)))
+        joined("is_box", ()).astype(bool), joined("lo", (3,)), joined("hi", (3,)))
 
 
 def _lowest_points(pose: np.ndarray, box_halves: np.ndarray, cylinders: np.ndarray,
@@ -146,15 +149,15 @@ def _lowest_points(pose: np.ndarray, box_halves: np.ndarray, cylinders: np.ndarr
     return pose[..., 2, 3] - np.where(is_box, reach, rim)
 
 
-def _floor_contacts(pose: np.ndarray, allowed: frozenset, required: float
+def _floor_contacts(pose: np.ndarray, checked: np.ndarray, required: float
                     ) -> list[tuple[int, str, str, float]]:
     """(sample, body, "floor", height) for each solid of the arm (world poses (n, solids, 4,
-    4)) whose lowest point is below `required`."""
+    4)) whose lowest point is below `required`, of those `checked` ((solids,) bool, or one
+    such per sample)."""
     lowest = _lowest_points(pose, _BOX_HALVES, _CYLINDERS, _IS_BOX)
-    k, s = np.nonzero(lowest < required)
-    return [(int(a), _ROBOT[b].body, "floor", float(lowest[a, b])) for a, b in zip(k, s,
-                                                                                  strict=True)
-            if (_ROBOT[b].body, "floor") not in allowed]
+    k, s = np.nonzero((lowest < required) & checked)
+    return [(int(a), _ROBOT[b].body, "floor", float(lowest[a, b]))
+            for a, b in zip(k, s, strict=True)]
 
 
 def _object_height(obj: SceneObject) -> float:
@@ -167,31 +170,39 @@ def _object_height(obj: SceneObject) -> float:
                                 is_box).min())
 
 
-def _object_contacts(around: Surroundings, pose: np.ndarray, allowed: frozenset,
-                     required: float
-                     ) -> list[tuple[int, str, str, float]]:
+def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray,
+                     required: float) -> list[tuple[int, str, str, float]]:
     """(sample, body, object, distance) for each pair of an arm's solid and an object's
-    closer than `required`. Pairs whose bounding boxes come that near are tested on their
-    separating axes, one box grown by `required`; FCL measures those the test cannot tell
-    apart."""
-    if not around.owners:
+    closer than `required`, of the pairs `checked` ((solids, statics) bool, or one such per
+    sample). Pairs whose bounding boxes come that near are tested on their separating axes,
+    one box grown by `required`; FCL measures those the test cannot tell apart."""
+    if not around.owners or not len(pose):
         return []
+    checked = np.broadcast_to(checked, (len(pose), *checked.shape[-2:]))
     halves = _HALVES
-    checked = _checked_pairs(around.owners, allowed)
     lo, hi = world_aabb_of(pose, halves)
     # pairs whose boxes come near for some sample first: most objects are far from the arm
     solid, static = np.nonzero(_near(lo.min(axis=0)[:, None], hi.max(axis=0)[:, None],
-                                     around.lo[None], around.hi[None], required) & checked)
+                                     around.lo[None], around.hi[None], required)
+                               & checked.any(axis=0))
     k, pair = np.nonzero(_near(lo[:, solid], hi[:, solid], around.lo[static],
-                               around.hi[static], required))
+                               around.hi[static], required) & checked[:, solid, static])
     if not k.size:
         return []
     s, t = solid[pair], static[pair]  # sorted by sample, then solid
-    apart = separated(pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s] + required,
-                      around.centres[t], around.axes[t], around.halves[t])
+    args = (pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s], around.centres[t],
+            around.axes[t], around.halves[t])
+    near = ~separated(*args[:2], halves[s] + required, *args[3:])
+    # two boxes that overlap are as deep in each other as the separating axes say
+    depth = penetration(*args)
+    inside = near & _IS_BOX[s] & around.is_box[t] & (depth >= 0.0)
+    found = [(int(k1), _ROBOT[s1].body, around.owners[t1], float(-d))
+             for k1, s1, t1, d in zip(k[inside], s[inside], t[inside], depth[inside],
+                                      strict=True)]
     request = fcl.DistanceRequest(enable_signed_distance=True)
-    found, placed = [], None
-    for k1, s1, t1 in zip(k[~apart], s[~apart], t[~apart], strict=True):
+    placed = None
+    measure = near & ~inside
+    for k1, s1, t1 in zip(k[measure], s[measure], t[measure], strict=True):
         solid = _ROBOT[s1]
         if placed != (k1, s1):  # the pairs come sorted by sample and solid
             solid.fcl_object.setTransform(fcl.Transform(pose[k1, s1, :3, :3],
@@ -211,10 +222,16 @@ def _near(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray
 
 
 @functools.lru_cache(maxsize=256)
-def _checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
+def checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
     """(solids, statics) bool: the pairs of an arm's solid and an object's not allowed."""
+    allowed = allowed | ALWAYS_ALLOWED
     return np.array([[(solid.body, owner) not in allowed for owner in owners]
-                     for solid in _ROBOT])
+                     for solid in _ROBOT]).reshape(len(_ROBOT), len(owners))
+
+
+def floor_checked(allowed: frozenset) -> np.ndarray:
+    """(solids,) bool: the arm's solids whose contact with the board is not allowed."""
+    return np.array([(solid.body, "floor") not in allowed for solid in _ROBOT])
 
 
 def world_aabb_of(poses: np.ndarray, halves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -232,13 +249,27 @@ def arm_poses(around: Surroundings, q: np.ndarray, opening) -> np.ndarray:
     return np.stack(poses, axis=1).reshape(*q.shape[:-1], len(_ROBOT), 4, 4)
 
 
+def solid_count(obj: SceneObject) -> int:
+    """How many solids `obj` brings to a `Surroundings`."""
+    return len(_boxes_of(obj).owners)
+
+
+def contacts_at(around: Surroundings, pose: np.ndarray, pairs: np.ndarray, floor: np.ndarray,
+                required: float) -> list[tuple[int, str, str, float]]:
+    """(sample, body, object, distance) for every contact closer than `required` of the arm's
+    solids at poses (n, solids, 4, 4): with the objects, of the `pairs` checked ((n, solids,
+    statics) bool), and with the board, of the solids `floor` checked ((n, solids))."""
+    return [*_object_contacts(around, pose, pairs, required),
+            *_floor_contacts(pose, floor, required)]
+
+
 def pose_misses(around: Surroundings, pose: np.ndarray, where: str,
                 allowed: frozenset = frozenset(), required: float = ROOMY) -> list[Miss | None]:
     """Per sample of the arm's solids' poses (n, solids, 4, 4): the worst contact the arm (no
     carried object) makes with the surroundings closer than `required`, or None; `allowed`
     pairs are not checked."""
-    contacts = [*_object_contacts(around, pose, allowed | ALWAYS_ALLOWED, required),
-                *_floor_contacts(pose, allowed, required)]
+    contacts = [*_object_contacts(around, pose, checked_pairs(around.owners, allowed), required),
+                *_floor_contacts(pose, floor_checked(allowed), required)]
     worst: list[Miss | None] = [None] * len(pose)
     for k, body, obj, distance in contacts:
         miss = Miss(body, obj, distance, required, where)
