@@ -5,6 +5,11 @@ A cheap numpy AABB test over the whole batch picks the (sample, solid, object) t
 can matter; FCL then computes exact distances (signed, for boxes and cylinders) or times of
 contact only for those. Pairs farther apart than `near` are reported as `near`: clearance
 is exact below it.
+
+Two boxes that overlap are measured by their separating axes (`box_overlap`): FCL's depth
+for them is not reliable. Pairs that may touch (the fingers on what they grasp, a cube on
+its support) are measured too: deeper than `CONTACT_TOLERANCE` they are a contact like any
+other, but their touching does not count against the clearance.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import fcl
 import numpy as np
 
 from .arm import Arm
+from .box_overlap import penetration
 from .robot_geometry import body_frames, body_primitives
 from .scene import SceneObject
 from .shapes import Primitive, transform, translation, world_aabb
@@ -29,6 +35,7 @@ CONTACT_RESOLUTION = 0.0005  # m of motion below which a segment is not split fu
 MAX_SPLIT_ROUNDS = 30
 # link2 stands on the base servo: touching it is the arm's own joint, not a collision.
 ALWAYS_ALLOWED = frozenset({("link2", "base")})
+CONTACT_TOLERANCE = 0.001  # m: how deep a pair that may touch may go into each other
 
 
 def _fcl_transform(T: np.ndarray) -> fcl.Transform:
@@ -53,6 +60,8 @@ class _StaticSolid:
     fcl_object: fcl.CollisionObject
     lo: np.ndarray
     hi: np.ndarray
+    box: np.ndarray | None = None  # a box's world pose (4, 4), else None
+    half: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +72,7 @@ class _MovingSolid:
     half: np.ndarray
     fcl_object: fcl.CollisionObject
     signed: bool = True  # FCL gives penetration depth (boxes, cylinders), not for meshes
+    is_box: bool = False
 
 
 # FCL reports -1 for any penetration of a triangle mesh: a contact whose depth is unknown.
@@ -74,9 +84,25 @@ def static_solids(objects) -> list[_StaticSolid]:
     for obj in objects:
         for p in obj.world_primitives():
             lo, hi = world_aabb(p.pose, p.half_extents)
+            box = p.kind == "box"
             solids.append(_StaticSolid(obj.name, fcl.CollisionObject(
-                p.fcl_geometry(), _fcl_transform(p.pose)), lo, hi))
+                p.fcl_geometry(), _fcl_transform(p.pose)), lo, hi,
+                p.pose if box else None, p.half_extents if box else None))
     return solids
+
+
+def signed_distance(solid: _MovingSolid, pose: np.ndarray, static: _StaticSolid,
+                    request: fcl.DistanceRequest) -> float:
+    """The distance of a moving solid at world `pose` to a static one (negative: how deep
+    they overlap). Two boxes in contact get the depth of their separating axes."""
+    solid.fcl_object.setTransform(_fcl_transform(pose))
+    d = fcl.distance(solid.fcl_object, static.fcl_object, request, fcl.DistanceResult())
+    if d <= 0 and solid.is_box and static.box is not None:
+        return -float(penetration(pose[:3, 3], pose[:3, :3], solid.half, static.box[:3, 3],
+                                  static.box[:3, :3], static.half))
+    if d < 0 and not solid.signed:
+        return MESH_CONTACT
+    return float(d)
 
 
 def robot_solids(meshes: dict | None = None) -> list[_MovingSolid]:
@@ -85,7 +111,8 @@ def robot_solids(meshes: dict | None = None) -> list[_MovingSolid]:
     if meshes is None:
         return [
             _MovingSolid(body, body, p.pose, p.half_extents,
-                         fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()))
+                         fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()),
+                         is_box=p.kind == "box")
             for body, primitives in body_primitives().items() for p in primitives
         ]
     solids = []
@@ -103,7 +130,8 @@ def robot_solids(meshes: dict | None = None) -> list[_MovingSolid]:
 
 def carried_solids(attachment: Attachment) -> list[_MovingSolid]:
     return [_MovingSolid(attachment.body, "link5", attachment.T_link5_object @ p.pose,
-                         p.half_extents, fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()))
+                         p.half_extents, fcl.CollisionObject(p.fcl_geometry(), fcl.Transform()),
+                         is_box=p.kind == "box")
             for p in attachment.obj.primitives]
 
 
@@ -157,9 +185,11 @@ class CollisionWorld:
         return solids, [frames[s.frame] @ s.local for s in solids]
 
     def clearance(self, q, opening, attachment: Attachment | None = None,
-                  allowed: frozenset = frozenset(), contact_below: float = 0.0) -> Clearance:
+                  allowed: frozenset = frozenset(), contact_below: float = 0.0,
+                  touching: frozenset = frozenset()) -> Clearance:
         """Smallest distance per sample, and every pair closer than `contact_below`;
-        `allowed` holds (body, object) pairs not checked."""
+        `allowed` holds (body, object) pairs not checked, `touching` pairs that may touch
+        (a contact only deeper than `CONTACT_TOLERANCE`, and never the smallest distance)."""
         q = np.atleast_2d(q)
         allowed = allowed | ALWAYS_ALLOWED
         n = q.shape[0]
@@ -167,49 +197,48 @@ class CollisionWorld:
         pair_body = [""] * n
         pair_obj = [""] * n
         solids, poses = self.solid_poses(q, opening, attachment)
-        checks = []  # (lower bound, sample, solid index, static index) worth an FCL call
+        checks = []  # (lower bound, sample, solid index, static index, may touch) to measure
         for s_index, (solid, pose) in enumerate(zip(solids, poses, strict=True)):
             lo, hi = world_aabb(pose, solid.half)
-            active = np.array([(solid.body, st.owner) not in allowed for st in self.statics])
+            pairs = [(solid.body, st.owner) for st in self.statics]
+            active = np.array([pair not in allowed for pair in pairs])
+            may_touch = np.array([pair in touching for pair in pairs])
             # gap between the boxes' AABBs: a lower bound of their distance
             gap = np.maximum(self._static_lo[None] - hi[:, None],
                              lo[:, None] - self._static_hi[None])
             bound = np.linalg.norm(np.maximum(gap, 0.0), axis=2)
             bound[bound == 0.0] = -np.inf  # overlapping boxes: the solids may interpenetrate
-            near = (bound < self.near) & active[None]
+            # a pair that may touch matters only where it may be in contact
+            near = np.where(may_touch[None], bound < 0, bound < self.near) & active[None]
             samples, statics = np.nonzero(near)
             checks.extend(zip(bound[samples, statics], samples, [s_index] * samples.size, statics,
-                              strict=True))
+                              may_touch[statics], strict=True))
         checks.sort(key=lambda item: item[0])
         contacts = []
-        for bound, k, s_index, st_index in checks:
-            if bound >= best[k] and bound >= contact_below:
+        for bound, k, s_index, st_index, touch in checks:
+            if not touch and bound >= best[k] and bound >= contact_below:
                 continue  # can neither beat this sample's best nor be a contact
             solid, static = solids[s_index], self.statics[st_index]
-            solid.fcl_object.setTransform(_fcl_transform(poses[s_index][k]))
-            d = fcl.distance(solid.fcl_object, static.fcl_object, self._distance_request,
-                             fcl.DistanceResult())
-            if d < 0 and not solid.signed:
-                d = MESH_CONTACT
+            d = signed_distance(solid, poses[s_index][k], static, self._distance_request)
+            if touch:
+                if d < -CONTACT_TOLERANCE:
+                    contacts.append((int(k), solid.body, static.owner, d))
+                continue
             if d < best[k]:
                 best[k], pair_body[k], pair_obj[k] = d, solid.body, static.owner
             if d < contact_below:
-                contacts.append((int(k), solid.body, static.owner, float(d)))
+                contacts.append((int(k), solid.body, static.owner, d))
         return Clearance(best, tuple(pair_body), tuple(pair_obj), tuple(contacts))
 
     def _pair_distances(self, solids, poses, items) -> np.ndarray:
-        """FCL distance for each (point index, solid index, static index) in items."""
-        out = np.empty(len(items))
-        for n, (i, s_index, st_index) in enumerate(items):
-            solid = solids[s_index]
-            solid.fcl_object.setTransform(_fcl_transform(poses[s_index][i]))
-            d = fcl.distance(solid.fcl_object, self.statics[st_index].fcl_object,
-                             self._distance_request, fcl.DistanceResult())
-            out[n] = MESH_CONTACT if d < 0 and not solid.signed else d
-        return out
+        """The distance for each (point index, solid index, static index) in items."""
+        return np.array([signed_distance(solids[s_index], poses[s_index][i],
+                                         self.statics[st_index], self._distance_request)
+                         for i, s_index, st_index in items]).reshape(len(items))
 
     def swept_contacts(self, q, opening, attachment: Attachment | None = None,
-                       allowed: frozenset = frozenset()) -> list[SweptContact]:
+                       allowed: frozenset = frozenset(),
+                       touching: frozenset = frozenset()) -> list[SweptContact]:
         """Contacts strictly between consecutive samples, the joints moving linearly between
         them (as the servos do over one short step); contacts at the samples themselves are
         the discrete check's.
@@ -221,7 +250,8 @@ class CollisionWorld:
         measured again (every open pair in one batch per round), down to
         `CONTACT_RESOLUTION` of motion. (FCL's own continuous collision interpolates each
         body's pose rather than the joints, and gave different answers from run to run on
-        these boxes.)
+        these boxes.) A pair that may `touch` is a contact where it goes deeper than
+        `CONTACT_TOLERANCE`: its distances are measured from that depth.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.shape[0] < 2:
@@ -241,8 +271,10 @@ class CollisionWorld:
         if not pairs:
             return []
         pair = np.array(pairs)
-        da = self._pair_distances(solids, poses, [(k, s, st) for k, s, st in pairs])
-        db = self._pair_distances(solids, poses, [(k + 1, s, st) for k, s, st in pairs])
+        slack = np.array([CONTACT_TOLERANCE if (solids[s].body, self.statics[st].owner)
+                          in touching else 0.0 for _, s, st in pairs])
+        da = self._pair_distances(solids, poses, [(k, s, st) for k, s, st in pairs]) + slack
+        db = self._pair_distances(solids, poses, [(k + 1, s, st) for k, s, st in pairs]) + slack
         t0, t1 = np.zeros(len(pairs)), np.ones(len(pairs))
         qa, qb = q[pair[:, 0]], q[pair[:, 0] + 1]
         first_contact: dict[tuple[int, str, str], SweptContact] = {}  # per segment and pair
@@ -251,8 +283,8 @@ class CollisionWorld:
             still_open = (da > 0) & (db > 0) & (da + db <= travel) & (travel > CONTACT_RESOLUTION)
             if not still_open.any():
                 break
-            pair, t0, t1, qa, qb, da, db, travel = (
-                a[still_open] for a in (pair, t0, t1, qa, qb, da, db, travel))
+            pair, t0, t1, qa, qb, da, db, travel, slack = (
+                a[still_open] for a in (pair, t0, t1, qa, qb, da, db, travel, slack))
             pieces = np.clip(np.ceil(travel / np.maximum(da + db, 2 * CONTACT_RESOLUTION)),
                              2, 16).astype(int)
             owner = np.repeat(np.arange(pieces.size), pieces)
@@ -264,7 +296,8 @@ class CollisionWorld:
             interior = np.flatnonzero(index < pieces[owner] - 1)  # new points to measure
             point_solids, point_poses = self.solid_poses(sub_qb[interior], opening, attachment)
             measured = self._pair_distances(point_solids, point_poses, [
-                (n, pair[owner[j], 1], pair[owner[j], 2]) for n, j in enumerate(interior)])
+                (n, pair[owner[j], 1], pair[owner[j], 2]) for n, j in enumerate(interior)]
+            ) + slack[owner[interior]]
             sub_db = db[owner].copy()
             sub_db[interior] = measured
             sub_da = np.empty(owner.size)
@@ -279,6 +312,6 @@ class CollisionWorld:
                     key = (k, solids[s_index].body, self.statics[st_index].owner)
                     if key not in first_contact or sub_t1[j] < first_contact[key].fraction:
                         first_contact[key] = SweptContact(k, float(sub_t1[j]), *key[1:])
-            pair, t0, t1 = pair[owner], sub_t0, sub_t1
+            pair, t0, t1, slack = pair[owner], sub_t0, sub_t1, slack[owner]
             qa, qb, da, db = sub_qa, sub_qb, sub_da, sub_db
         return sorted(first_contact.values(), key=lambda c: (c.sample, c.fraction))

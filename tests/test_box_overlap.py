@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tenaci_opt.task_planner.box_overlap import penetration, separated
+from tenaci_opt.box_overlap import penetration, separated
 
 
 def _fcl_distance(half_a, rot_a, centre_a, half_b, rot_b, centre_b) -> float:

@@ -401,10 +401,11 @@ def test_a_refusal_with_nothing_in_reach_says_so():
     """When no candidate reached the grasp and the release at all, the refusal says that
     instead of naming a contact."""
     from tenaci_opt.program.task_file import CubeTask
-    from tenaci_opt.task_planner.search import _Intent, _refusal
+    from tenaci_opt.program.goals import CubeGoal
+    from tenaci_opt.task_planner.search import _refusal
 
     cube = CubeTask("far", (0.2, 0.1), "up", (0.0, 0.2), None, "cubes[2]")
-    message = _refusal(_Intent(cube, (0.0, 0.2), "up", "move"), [])
+    message = _refusal(CubeGoal(cube, (0.0, 0.2), 0, "up", "move"), [])
     assert message.startswith("cube 'far' (cubes[2]): no grasp and release can move it")
     assert message.endswith("no configuration of the arm reaches the grasp and the release")
 
@@ -438,13 +439,14 @@ def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm):
     transfer the candidates it gets when checked on its own."""
     from tenaci_opt.program.tasks import task_scene
     from tenaci_opt.task_planner.checks import Grasps, clear_candidates
-    from tenaci_opt.task_planner.search import _intents, _Search
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.task_planner.search import _Search
 
     task = load_task(REPO / "tasks" / "2b-demo-day.toml")
     scene = task_scene(task)
     search = _Search(task, arm, scene, None)
     objects = {o.name: o for o in scene.objects}
-    intent = _intents(task)[0]
+    intent = task_goals(task)[0]
     shared = Grasps()
     sites = [intent.finish, (0.2, 0.075), (0.225, 0.05), (0.15, -0.1)]
     compared = 0

@@ -20,13 +20,12 @@ from .breakfast import breakfast_program
 from .cube_actions import MoveCube, RotateCube, Site, avoidance_bounces
 from .draw_actions import DrawStrokes, PickPen
 from .faces import rotations_between
+from .goals import GOAL_FACE
 from .lettering import sheet_text_strokes
 from .params import BaselineParams
 from .strokes import stroke_points
 from .task_file import Task, TaskFileError
 from .world import WorldState
-
-GOAL_FACE = {"rotate": "up", "stack": "front"}
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,12 +17,18 @@ import fcl
 import numpy as np
 
 from ..arm import Arm
-from ..collision import ALWAYS_ALLOWED, FLOOR, CollisionWorld, robot_solids, static_solids
+from ..box_overlap import penetration, separated
+from ..collision import (
+    ALWAYS_ALLOWED,
+    CONTACT_TOLERANCE,
+    FLOOR,
+    CollisionWorld,
+    robot_solids,
+    static_solids,
+)
 from ..robot_geometry import GRIPPER_BODIES, body_primitives
 from ..scene import SceneObject
-from .box_overlap import penetration, separated
 
-CONTACT_TOLERANCE = 0.001  # m of penetration allowed between an object and its support
 AT_STOP = 1e-5  # m from everything else at the stop itself: not touching, as the verification
 LEG_BUFFER = 0.0005  # m from everything else along a stop's legs
 ROOMY = 0.002  # m: what the optimiser's lean (5% of a 30 mm leg, in x and y) can use up

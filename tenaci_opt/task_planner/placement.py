@@ -9,13 +9,13 @@ import math
 import numpy as np
 
 from ..arm import Arm
+from ..collision import CONTACT_TOLERANCE
 from ..errors import TenaciError
 from ..program.task_file import Task
 from ..program.tasks import Program, build_program
 from ..robot_geometry import link5_frame
 from ..scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
-from .contacts import CONTACT_TOLERANCE
 from .grip import Grip, face_cover
 from .transfer import MAX_TILT, TURN, Transfer, radial_frame
 

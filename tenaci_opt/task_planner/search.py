@@ -22,8 +22,9 @@ import numpy as np
 from ..arm import Arm
 from ..errors import TenaciError
 from ..program.faces import FACE_AFTER, ROTATIONS, Rotation
-from ..program.task_file import CubeTask, Task
-from ..program.tasks import GOAL_FACE, Program, task_scene
+from ..program.goals import CubeGoal, task_goals
+from ..program.task_file import Task
+from ..program.tasks import Program, task_scene
 from ..program.world import support_height
 from ..scene import Scene, SceneObject
 from ..verify.events import supports
@@ -87,14 +88,6 @@ def _reference_outcome(step: Step, taken: Candidate) -> str:
     return step.reference_note or "not checked: enough faster candidates were clear"
 
 
-@dataclass(frozen=True)
-class _Intent:
-    cube: CubeTask
-    finish: tuple[float, float]
-    goal: str
-    action: str
-
-
 def rotation_sequences(start: str, goal: str) -> list[tuple[Rotation, ...]]:
     """Every shortest sequence of rotations taking the red face from start to goal."""
     for length in range(4):
@@ -110,18 +103,6 @@ def rotation_sequences(start: str, goal: str) -> list[tuple[Rotation, ...]]:
     raise TaskInfeasibleError(f"no rotations take the red face from {start!r} to {goal!r}")
 
 
-def _intents(task: Task) -> list[_Intent]:
-    out = []
-    for cube in task.cubes:
-        if task.kind == "stack":
-            finish, action = task.cubes[0].finish, "stack"
-        else:
-            finish, action = cube.finish or cube.start, task.kind
-        out.append(_Intent(cube, finish, cube.goal or GOAL_FACE.get(task.kind, cube.red),
-                           action))
-    return out
-
-
 class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
         self.task, self.arm, self.scene = task, arm, scene
@@ -134,7 +115,7 @@ class _Search:
 
     # -- one transfer -------------------------------------------------------------------
 
-    def transfer(self, objects: dict[str, SceneObject], intent: _Intent, site, turn: float,
+    def transfer(self, objects: dict[str, SceneObject], intent: CubeGoal, site, turn: float,
                  red_after: str, action: str, tilt: float = 0.0) -> Transfer:
         cube = objects[intent.cube.name]
         during = [o for o in objects.values() if o.name != cube.name]
@@ -162,7 +143,7 @@ class _Search:
 
     # -- one cube -----------------------------------------------------------------------
 
-    def cube_steps(self, objects, intent: _Intent, earlier: list[Step]
+    def cube_steps(self, objects, intent: CubeGoal, earlier: list[Step]
                    ) -> tuple[list[Step], dict]:
         """The fastest feasible transfers for one cube (fewest rotations) after the `earlier`
         steps, and the world after; TaskInfeasibleError with the nearest miss when there are
@@ -172,7 +153,7 @@ class _Search:
         name = intent.cube.name
         current = tuple(float(v) for v in objects[name].position[:2])
         best, misses = None, []
-        sequences = rotation_sequences(objects[name].red, intent.goal)
+        sequences = rotation_sequences(objects[name].red, intent.face)
         if not sequences[0] and math.dist(current, intent.finish) < 1e-6:
             return [], objects
         # transfers with room to spare where they exist; a first move to a free site last
@@ -189,7 +170,7 @@ class _Search:
             raise TaskInfeasibleError(_refusal(intent, misses))
         return best
 
-    def _sequence(self, objects, intent: _Intent, sequence, index: int, misses: list,
+    def _sequence(self, objects, intent: CubeGoal, sequence, index: int, misses: list,
                   roomy: bool, relocate: bool):
         """Transfers for one rotation sequence (or a plain move): each rotation in place (the
         last one on the way to the finish), or where that is blocked at a free site, and the
@@ -241,11 +222,11 @@ class _Search:
         return extend(objects, 0, [])
 
 
-def _refusal(intent: _Intent, misses: list) -> str:
+def _refusal(intent: CubeGoal, misses: list) -> str:
     cube = intent.cube
     what = (f"cube {cube.name!r} ({cube.field}): no grasp and release can "
             f"{intent.action} it from ({cube.start[0]:.3f}, {cube.start[1]:.3f}) to "
-            f"({intent.finish[0]:.3f}, {intent.finish[1]:.3f}) with its red face {intent.goal}")
+            f"({intent.finish[0]:.3f}, {intent.finish[1]:.3f}) with its red face {intent.face}")
     tried = [(t, c) for t, c in misses if c.nearest is not None]
     if not tried:
         return f"{what}: no configuration of the arm reaches the grasp and the release"
@@ -263,7 +244,7 @@ def choose_stops(task: Task, arm: Arm, scene: Scene | None = None,
     began = time.perf_counter()
     scene = scene or task_scene(task)
     search = _Search(task, arm, scene, program)
-    intents = _intents(task)
+    intents = list(task_goals(task))
     orders = [intents]
     if task.kind == "stack":
         orders += [list(p) for p in itertools.permutations(intents)][1:]
