@@ -10,6 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 _PARALLEL = 1e-6  # an edges' cross product shorter than this is no axis (a face's covers it)
+# m: boxes nearer than this are touching, measured by their axes: FCL's GJK is unstable there
+# (python-fcl 0.7 aborts the process on some such pairs)
+TOUCHING = 1e-6
 
 
 def penetration(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,

@@ -108,14 +108,14 @@ def cmd_plan(args) -> int:
 def cmd_verify(args) -> int:
     from dataclasses import replace
 
-    from .pipeline import scene_of_plan
+    from .pipeline import task_of_plan
     from .plan_io import load_plan, save_plan
     from .verify import verify_plan
 
     path = Path(args.plan)
     plan = load_plan(path)
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
-    scene = scene_of_plan(plan, path, args.task)
+    task, scene = task_of_plan(plan, path, args.task)
     margin = plan.settings.get("margin_m", 0.0) if args.margin is None else args.margin
     meshes = None
     if args.meshes:
@@ -123,7 +123,7 @@ def cmd_verify(args) -> int:
 
         meshes = load_robotis_meshes(args.meshes)
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin,
-                                                  robot_meshes=meshes))
+                                                  robot_meshes=meshes, task=task))
     print(_summary(plan, str(path)))
     if args.write:
         save_plan(plan, path)

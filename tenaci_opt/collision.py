@@ -20,7 +20,7 @@ import fcl
 import numpy as np
 
 from .arm import Arm
-from .box_overlap import penetration
+from .box_overlap import TOUCHING, penetration
 from .robot_geometry import body_frames, body_primitives
 from .scene import SceneObject
 from .shapes import Primitive, transform, translation, world_aabb
@@ -91,15 +91,28 @@ def static_solids(objects) -> list[_StaticSolid]:
     return solids
 
 
+def solids_distance(a: _StaticSolid, b: _StaticSolid, request: fcl.DistanceRequest) -> float:
+    """The distance of two placed solids (negative: how deep they overlap), as
+    `signed_distance` measures it."""
+    if a.box is not None and b.box is not None:
+        depth = float(penetration(a.box[:3, 3], a.box[:3, :3], a.half, b.box[:3, 3],
+                                  b.box[:3, :3], b.half))
+        if depth >= -TOUCHING:
+            return -depth
+    return float(fcl.distance(a.fcl_object, b.fcl_object, request, fcl.DistanceResult()))
+
+
 def signed_distance(solid: _MovingSolid, pose: np.ndarray, static: _StaticSolid,
                     request: fcl.DistanceRequest) -> float:
     """The distance of a moving solid at world `pose` to a static one (negative: how deep
     they overlap). Two boxes in contact get the depth of their separating axes."""
+    if solid.is_box and static.box is not None:
+        depth = float(penetration(pose[:3, 3], pose[:3, :3], solid.half, static.box[:3, 3],
+                                  static.box[:3, :3], static.half))
+        if depth >= -TOUCHING:
+            return -depth
     solid.fcl_object.setTransform(_fcl_transform(pose))
     d = fcl.distance(solid.fcl_object, static.fcl_object, request, fcl.DistanceResult())
-    if d <= 0 and solid.is_box and static.box is not None:
-        return -float(penetration(pose[:3, 3], pose[:3, :3], solid.half, static.box[:3, 3],
-                                  static.box[:3, :3], static.half))
     if d < 0 and not solid.signed:
         return MESH_CONTACT
     return float(d)

@@ -10,7 +10,7 @@ from .errors import PlanFileError
 from .plan import Plan
 from .planners import PlanningProblem, get_planner
 from .planners.base import Planner
-from .program.task_file import load_task
+from .program.task_file import Task, load_task
 from .program.tasks import Program, build_program, task_scene
 from .scene import Scene
 from .task_planner.search import choose_stops
@@ -48,12 +48,18 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
     problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
                               stops_searched=stops is not None)
     plan = planner_impl.plan(problem)
-    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin))
+    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin, task=task))
     return PlannedTask(program, plan, scene)
 
 
 def scene_of_plan(plan: Plan, plan_path: Path, task_override: str | None = None) -> Scene:
     """The scene (with the task's cubes) a plan was made for, from its `task` setting."""
+    return task_of_plan(plan, plan_path, task_override)[1]
+
+
+def task_of_plan(plan: Plan, plan_path: Path, task_override: str | None = None
+                 ) -> tuple[Task, Scene]:
+    """The task a plan was made for (its `task` setting, or `task_override`) and its scene."""
     task_path = task_override or plan.settings.get("task")
     if not task_path:
         raise PlanFileError(plan_path, "settings.task",
@@ -61,4 +67,5 @@ def scene_of_plan(plan: Plan, plan_path: Path, task_override: str | None = None)
     if not Path(task_path).is_file():
         raise PlanFileError(plan_path, "settings.task",
                             f"the task file {task_path} is not there; pass --task")
-    return task_scene(load_task(task_path))
+    task = load_task(task_path)
+    return task, task_scene(task)

@@ -122,7 +122,7 @@ def animate_plan(plan: Plan, arm: Arm, scene: Scene, out: Path, fps: int = 20,
     animation_writer(out, fps)  # refuse a bad format before any work
     fig, axes, graph, samples, times = _base_figure([plan], arm, scene, draw_objects=False)
     ax, q, times = axes[0], samples[0], times[0]
-    contexts, _ = replay(plan, arm, scene)
+    contexts = replay(plan, arm, scene).contexts
     from .robot_geometry import body_frames
 
     stage_of = np.concatenate([np.full(s.t.size, k) for k, s in enumerate(plan.stages)])

@@ -116,6 +116,15 @@ def body_frames(arm: Arm, q: np.ndarray, opening) -> BodyFrames:
     return BodyFrames(frames)
 
 
+def opening_touching(half_width: float) -> float:
+    """The gripper opening (m per finger) at which the finger pads meet the faces of an object
+    `half_width` either side of the fingers' middle: closing further, the fingers stop there
+    and only squeeze."""
+    pad = LEFT_FINGER_BOXES[1]
+    inner_face = pad.pose[1, 3] - pad.half_extents[1]  # the pad's face towards the other one
+    return half_width - FINGER_Y - float(inner_face)
+
+
 def body_primitives() -> dict[str, tuple[Primitive, ...]]:
     return {**LINK_SOLIDS, "finger_left": LEFT_FINGER_BOXES, "finger_right": RIGHT_FINGER_BOXES}
 

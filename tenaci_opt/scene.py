@@ -23,6 +23,8 @@ from .toml_fields import TomlTable
 ObjectKind = Literal["base", "cube", "holder", "pen", "prop"]
 RED_FACES = ("front", "back", "up", "down")
 CUBE_SIZE = 0.025
+# m: the TCP's height gripping the pen holder facing down, the reference's
+PEN_GRIP_Z = 0.015
 
 
 class SceneFileError(ConfigFileError):
@@ -319,7 +321,8 @@ def load_scene(path: str | Path) -> Scene:
         pen.only("position", "grip_z", "tip_offset")
         x, y = pen.vector("position", 2, required=True)
         tip_offset = pen.number("tip_offset", 0.078, low=0.03, high=0.2)
-        add(make_pen(x, y, tip_offset, pen.number("grip_z", 0.015, low=0.005, high=0.02)), pen)
+        add(make_pen(x, y, tip_offset, pen.number("grip_z", PEN_GRIP_Z, low=0.005, high=0.02)),
+            pen)
     for t in root.tables("props"):
         t.only("name", "shape", "position", "z", "size", "radius", "height", "yaw", "graspable",
                "adaptor")

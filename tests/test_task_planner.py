@@ -400,8 +400,8 @@ def test_the_candidates_contacts_are_the_verification_s(arm):
 def test_a_refusal_with_nothing_in_reach_says_so():
     """When no candidate reached the grasp and the release at all, the refusal says that
     instead of naming a contact."""
-    from tenaci_opt.program.task_file import CubeTask
     from tenaci_opt.program.goals import CubeGoal
+    from tenaci_opt.program.task_file import CubeTask
     from tenaci_opt.task_planner.search import _refusal
 
     cube = CubeTask("far", (0.2, 0.1), "up", (0.0, 0.2), None, "cubes[2]")
@@ -437,9 +437,9 @@ def test_no_finger_reaches_below_the_cube_it_holds(arm, searched, name):
 def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm):
     """The grasp's verdicts kept between transfers of one cube from one world state give each
     transfer the candidates it gets when checked on its own."""
+    from tenaci_opt.program.goals import task_goals
     from tenaci_opt.program.tasks import task_scene
     from tenaci_opt.task_planner.checks import Grasps, clear_candidates
-    from tenaci_opt.program.goals import task_goals
     from tenaci_opt.task_planner.search import _Search
 
     task = load_task(REPO / "tasks" / "2b-demo-day.toml")

@@ -40,8 +40,9 @@ CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
 # (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
 # smoothness weight (1); lower and upper joint limits between knots (8); the point a
 # vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`); how
-# far a leg may lean out per metre risen (1).
-GLOBALS = 24
+# far a leg may lean out per metre risen (1); how far its pitch may turn at its stop, and
+# more per metre risen (2).
+GLOBALS = 26
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,7 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     if phase.halfway and phase.kind != "free" and not phase.last:
         poses.append(pose_at(halfway))
     for at in poses:
-        _path(out, phase.kind, at, start, end, tolerance, globals_[23])
+        _path(out, phase.kind, at, start, end, tolerance, globals_[23], globals_[24:26])
     if vertical:
         # never below the stop the leg leaves or reaches, at its knots: a place that dips
         # under its own height would push the cube into what is below it (the legs' floor
@@ -202,10 +203,10 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
     return out.function(name, [q, halfway, anchors, globals_], [], [], variables=2)
 
 
-def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> None:
+def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean, turn) -> None:
     """The path constraints of a phase of `kind` at a pose (x, y, z, pitch): the TCP's on a
     stroke, the held point's on a leg, whose tolerance widens by `lean` per metre above its
-    stop."""
+    stop, and its pitch's by turn[1] from turn[0]."""
     if kind in ("retreat", "approach"):
         # the held point up from (down to) the stop inside a narrow square pyramid about
         # its vertical (a round cone, in the offset's norm, made fatrop stall; an octagonal
@@ -213,6 +214,7 @@ def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean) -> No
         stop = start if kind == "retreat" else end
         out.within(pose[0:2] - start[0:2], tolerance[0] + lean * (pose[2] - stop[2]))
         out.within(pose[3] - stop[3], tolerance[3])
+        out.within(pose[3] - stop[3], turn[0] + turn[1] * (pose[2] - stop[2]))
     elif kind == "segment":
         along = end[0:3] - start[0:3]
         length = ca.sqrt(ca.sumsqr(along) + 1e-12)

@@ -52,12 +52,16 @@ class OptimiserSettings:
     pen_leg_tolerance: float = USUAL_TOLERANCE_XY
     tolerance_pitch: float = 0.002  # rad, on strokes (the pen tip moves 78 mm x the error)
     vertical_pitch: float = 0.3  # rad the pitch may change along a vertical leg
+    # ... and near its stop at most this, and this much more per metre risen: turning more,
+    # the cube's far corner and the finger tips (40 mm from the TCP) would dip below the stop
+    # or swing into a holder's walls
+    vertical_pitch_at_stop: float = 0.0125
+    vertical_pitch_per_m: float = 2.5
     # m a gripper's leg may lean out of the vertical per metre risen, in x and in y, beyond
     # tolerance_xy: so the arm starts turning on its way up instead of braking first. Held
-    # within what the site allows: 2.8 mm off at most at the top of a 30 mm leg, inside the
-    # verification's grasp site (3 mm, `SITE_RADIUS`), and 1.8 mm at most as a cube's bottom
-    # rises past its holder's 19.8 mm walls (2 mm play each side)
-    leg_lean: float = 0.05
+    # within what a holder allows: as a cube's bottom rises past its walls (2 mm play each
+    # side), the lean, tolerance_xy and the pitch's turn together move it less than that
+    leg_lean: float = 0.02
     # m of straight vertical retreat and approach at a grasp or release: as much as the site
     # needs (`legs`), within these
     min_rise: float = 0.005
@@ -249,7 +253,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
          settings.vertical_pitch],
         [settings.smoothness],
         lower, upper, point,
-        [_leg_lean(spheres, settings)]])
+        [_leg_lean(spheres, settings)],
+        [settings.vertical_pitch_at_stop, settings.vertical_pitch_per_m]])
 
     # the joint limits between the knots only for a motion that starts near them, or whose
     # answer leaves them (`between_knots`)

@@ -55,7 +55,7 @@ def _clearance(arm: Arm, q: np.ndarray, contexts) -> tuple[np.ndarray, list[str]
     where = [""] * len(q)
     for ctx in contexts:
         result = CollisionWorld(arm, ctx.objects).clearance(q, ctx.opening, ctx.attachment,
-                                                            ctx.allowed)
+                                                            touching=ctx.touching)
         for i in np.nonzero(result.distance < worst)[0]:
             worst[i] = result.distance[i]
             where[i] = f"{result.body[i]} with {result.obj[i]}"

@@ -174,7 +174,7 @@ class OptimisedPlanner:
         stages = [Stage(t=np.array([0.0, 1.0]), q=np.stack([stop_q[m.start], stop_q[m.end]]),
                         gripper=waypoints[m.end].gripper, waypoint=m.end) for m in motions]
         jumps = Plan(self.name, arm.limits, tuple(waypoints), tuple(stages))
-        return replay(jumps, arm, scene)[0]
+        return replay(jumps, arm, scene).contexts
 
     def _clear_stops(self, problem: PlanningProblem) -> tuple[list, list[MovedStop]]:
         """The waypoints with each grasp or release of a cube that is in contact turned about
@@ -248,7 +248,7 @@ class OptimisedPlanner:
         boxes = near_boxes(scene_boxes(list(ctx.objects)), sphere_points(q_seed).reshape(-1, 3),
                            s.box_reach)
         boxes = boxes.padded(max(1, len(boxes.owners)))  # a far dummy when nothing is near
-        touchable = {obj for body, obj in ctx.allowed if body in GRIPPER_BODIES}
+        touchable = {obj for body, obj in ctx.touching if body in GRIPPER_BODIES}
         mask = self._mask(motion, boxes, touchable)
         anchor = self._anchor(motion)
         floor_mask = self._floor_mask(motion, spheres, ctx.attachment, "floor" in touchable)
@@ -262,7 +262,7 @@ class OptimisedPlanner:
         v, a, j = seed_derivatives(q_seed, h)
         world = CollisionWorld(arm, ctx.objects)
         ends = world.clearance(np.stack([q_seed[0], q_seed[-1]]), ctx.opening, ctx.attachment,
-                               ctx.allowed)
+                               touching=ctx.touching)
         for i, stop in enumerate((motion.start, motion.end)):
             if ends.distance[i] < -TOUCHING:  # no path can fix a stop that is in contact
                 return None, self._entry(
@@ -410,11 +410,11 @@ class OptimisedPlanner:
         margin is forgiven)."""
         times = np.append(np.arange(0.0, solution.duration, CHECK_STEP), solution.duration)
         q = solution.sample(times)
-        allowed = ctx.allowed
+        allowed = frozenset()
         if ctx.attachment is not None and ctx.attachment.obj.kind == "pen":
             # the pen writes on the paper: the verification checks that it never goes in
-            allowed = allowed | {(ctx.attachment.body, "floor")}
-        result = world.clearance(q, ctx.opening, ctx.attachment, allowed)
+            allowed = frozenset({(ctx.attachment.body, "floor")})
+        result = world.clearance(q, ctx.opening, ctx.attachment, allowed, touching=ctx.touching)
         vertical = np.zeros(times.size, dtype=bool)
         start = 0.0
         k = 0

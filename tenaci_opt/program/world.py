@@ -55,7 +55,13 @@ def support_height(objects, x: float, y: float, holder_floor: float, holder_inne
                    below: float = np.inf) -> float:
     """The top of whatever is under (x, y) and not above `below`: a holder's floor inside it
     (its wall top on the rim), the top of a cube or prop, or the board (0)."""
-    top = 0.0
+    return support_under(objects, x, y, holder_floor, holder_inner, below)[0]
+
+
+def support_under(objects, x: float, y: float, holder_floor: float, holder_inner: float,
+                  below: float = np.inf) -> tuple[float, str]:
+    """`support_height`, and the name of what it is the top of ("floor" for the board)."""
+    top, name = 0.0, "floor"
     for obj in objects:
         if obj.kind == "base":
             continue
@@ -67,12 +73,13 @@ def support_height(objects, x: float, y: float, holder_floor: float, holder_inne
                 lo, hi = obj.aabb()
                 inside = lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]
                 candidate = float(hi[2]) if inside else 0.0
-        elif obj.kind == "cube":
-            inside = np.all(np.abs(local[:2]) < CUBE_SIZE / 2)
+        elif obj.kind == "cube":  # level with its centre: a turned cube's axes are permuted
+            level = np.linalg.inv(obj.pose) @ np.array([x, y, obj.position[2], 1.0])
+            inside = np.all(np.abs(level[:3]) < CUBE_SIZE / 2)
             candidate = float(obj.position[2] + CUBE_SIZE / 2) if inside else 0.0
         else:
             lo, hi = obj.aabb()
             candidate = float(hi[2]) if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] else 0.0
-        if candidate <= below:
-            top = max(top, candidate)
-    return top
+        if candidate <= below and candidate > top:
+            top, name = candidate, obj.name
+    return top, name

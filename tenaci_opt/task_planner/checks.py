@@ -11,7 +11,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..arm import Arm
-from ..scene import SceneObject
+from ..collision import CONTACT_TOLERANCE
+from ..robot_geometry import opening_touching
+from ..scene import CUBE_SIZE, SceneObject
 from ..shapes import transform
 from .candidates import LEG_HEIGHTS, Candidate, Pool, around, enumerate_candidates
 from .contacts import (
@@ -80,7 +82,8 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     """The checks of a transfer's candidates at one end ("pick" or "place"), most telling
     first: holding at the stop, along the leg with the cube, then opening and open."""
     gripper = arm.gripper
-    opened, held = gripper.opening("open"), gripper.opening("hold_cube")
+    opened = gripper.opening("open")
+    held = max(gripper.opening("hold_cube"), opening_touching(CUBE_SIZE / 2))  # on the faces
     between = (opened + held) / 2
     if end == "pick":
         cube, supports, at_stop, opening = (transfer.pick, transfer.supports_pick,
@@ -104,9 +107,10 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     objects = list(dict.fromkeys(o for phase in checks for o in phase.world.objects))
     world = world_of(arm, objects)
     owner = [o for o in objects for _ in range(solid_count(o))]  # each static's object
+    # every pair is measured: those a phase allows may touch, up to the tolerance
     pairs = np.array([np.array([o in set(phase.world.objects) for o in owner], dtype=bool)[None]
-                      & checked_pairs(world.owners, phase.allowed) for phase in checks])
-    floor = np.array([floor_checked(phase.allowed) for phase in checks])
+                      & checked_pairs(world.owners, frozenset()) for phase in checks])
+    floor = np.array([floor_checked(frozenset()) for phase in checks])
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor)
 
 
@@ -140,8 +144,11 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
     first: dict[int, tuple[int, Miss]] = {}  # candidate -> (its first failed phase, worst there)
     for sample, body, obj, distance in found:
         i, k = int(phase_of[sample]), int(candidate[sample])
-        roomy[k] = False
-        needed = AT_STOP if height[sample] == 0 else LEG_BUFFER
+        if (body, obj) in phases_[i].allowed:
+            needed = -CONTACT_TOLERANCE  # may touch: the fingers on the cube, or its support
+        else:
+            roomy[k] = False
+            needed = AT_STOP if height[sample] == 0 else LEG_BUFFER
         if distance >= needed or (k in first and first[k][0] < i):
             continue
         miss = Miss(body, obj, distance, needed, phases_[i].where)

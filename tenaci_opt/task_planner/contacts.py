@@ -17,13 +17,14 @@ import fcl
 import numpy as np
 
 from ..arm import Arm
-from ..box_overlap import penetration, separated
+from ..box_overlap import TOUCHING, penetration, separated
 from ..collision import (
     ALWAYS_ALLOWED,
     CONTACT_TOLERANCE,
     FLOOR,
     CollisionWorld,
     robot_solids,
+    solids_distance,
     static_solids,
 )
 from ..robot_geometry import GRIPPER_BODIES, body_primitives
@@ -201,7 +202,7 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray
     near = ~separated(*args[:2], halves[s] + required, *args[3:])
     # two boxes that overlap are as deep in each other as the separating axes say
     depth = penetration(*args)
-    inside = near & _IS_BOX[s] & around.is_box[t] & (depth >= 0.0)
+    inside = near & _IS_BOX[s] & around.is_box[t] & (depth >= -TOUCHING)
     found = [(int(k1), _ROBOT[s1].body, around.owners[t1], float(-d))
              for k1, s1, t1, d in zip(k[inside], s[inside], t[inside], depth[inside],
                                       strict=True)]
@@ -311,8 +312,7 @@ def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
     for other in (solids[i] for i in np.flatnonzero(near)):
         required = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
         for solid in mine.solids:
-            distance = fcl.distance(solid.fcl_object, other.fcl_object, request,
-                                    fcl.DistanceResult())
+            distance = solids_distance(solid, other, request)
             if distance < required:
                 miss = Miss(body or obj.name, other.owner, distance, required, where)
                 if worst is None or miss.shortfall > worst.shortfall:

@@ -117,8 +117,8 @@ def grip_table(pitch_low: float, pitch_high: float, pitch_step: float) -> GripTa
     gripper and across the pad from one edge region to the other (5 mm steps), at every
     pitch of the range; only those that hold."""
     pitches = np.arange(pitch_low, pitch_high + 1e-9, pitch_step)
-    along = np.arange(0.0, 0.03 + 1e-9, GRIP_STEP)
-    up = np.arange(-0.015, 0.015 + 1e-9, GRIP_STEP)
+    along = np.arange(GRIP_STEP / 2, 0.03, GRIP_STEP)
+    up = np.arange(-0.02, 0.02 + 1e-9, GRIP_STEP)
     p, a, u = (x.ravel() for x in np.meshgrid(pitches, along, up, indexing="ij"))
     kept = holds(p, a, u)
     return GripTable(p[kept], a[kept], u[kept], face_cover(p[kept], a[kept], u[kept]))

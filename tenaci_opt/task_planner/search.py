@@ -199,7 +199,18 @@ class _Search:
                     return steps, objects
                 action = "stack" if intent.action == "stack" else "move"
                 done = attempt(objects, intent.finish, 0.0, objects[name].red, action, steps)
-                return None if done is None else (done[1], done[0])
+                if done is not None:
+                    return done[1], done[0]
+                if not (relocate and not moved):
+                    return None
+                # no one grasp reaches both ends: put the cube down where it can be taken again
+                for site in free_sites(self.arm, self.scene, objects.values(), self.reserved,
+                                       here, intent.finish):
+                    done = attempt(objects, site, 0.0, objects[name].red, "move to a free site",
+                                   steps)
+                    if done is not None and (found := extend(done[0], k, done[1], True)):
+                        return found
+                return None
             red_after = FACE_AFTER[sequence[k]][objects[name].red]
             last = k == len(sequence) - 1
             sites = [(intent.finish if last else here,

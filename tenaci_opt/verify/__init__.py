@@ -4,18 +4,26 @@ from __future__ import annotations
 
 from ..arm import Arm
 from ..plan import Plan, Verification
+from ..program.goals import task_goals
+from ..program.task_file import Task
 from ..scene import Scene
 from .clearance_check import check_clearance
+from .events import replay
 from .limits_check import ORDERS, check_limits
+from .task_done import check_goals
 
 
 def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                continuous: bool = True, robot_meshes: dict | None = None) -> Verification:
-    """The verdict on `plan` for this arm (its limits) in this scene (the task's start);
-    `robot_meshes` replaces the built-in collision boxes (`tenaci_opt.mesh_loader`)."""
+                continuous: bool = True, robot_meshes: dict | None = None,
+                task: Task | None = None) -> Verification:
+    """The verdict on `plan` for this arm (its limits) in this scene (the task's start), and,
+    given its `task`, whether it does that task; `robot_meshes` replaces the built-in
+    collision boxes (`tenaci_opt.mesh_loader`)."""
     limits = check_limits(plan, arm.limits)
+    replayed = replay(plan, arm, scene)
     clearance = check_clearance(plan, arm, scene, margin=margin, continuous=continuous,
-                                robot_meshes=robot_meshes)
+                                robot_meshes=robot_meshes, replayed=replayed)
+    outcomes = check_goals(replayed, task_goals(task)) if task is not None else None
     worst_name = max(ORDERS, key=lambda n: limits[n]["ratio"])
     failures = [f"{n} {limits[n]['ratio']:.2f}x its limit" for n in ORDERS
                 if not limits[n]["passed"]]
@@ -24,10 +32,16 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
     if not limits["jumps"]["passed"]:
         failures.append(f"{limits['jumps']['count']} joint jumps "
                         f"(up to {limits['jumps']['max_rad']:.2f} rad)")
-    if not clearance["passed"]:
+    if clearance["collisions"]:
         first = clearance["collisions"][0]
         failures.append(f"{clearance['n_collisions']} contacts (first: {first['body']} with "
                         f"{first['object']}, stage {first['stage']}, {first['kind']})")
+    for fault in replayed.faults:
+        failures.append(f"{fault.text()} (stage {fault.stage})")
+    for outcome in outcomes or ():
+        if outcome.problems:
+            failures.append(f"{outcome.name} ({outcome.field}) is not done: "
+                            f"{'; '.join(outcome.problems)}")
     passed = not failures
     details = {
         "limits": limits,
@@ -35,6 +49,9 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
         "clearance": clearance,
         "min_clearance_m": clearance["min_clearance"]["clearance_m"],
         "min_clearance_in_transit_m": clearance["min_clearance_in_transit"]["clearance_m"],
+        "task": None if outcomes is None else {
+            "passed": all(not o.problems for o in outcomes),
+            "cubes": [o.to_dict() for o in outcomes]},
     }
     summary = "every check passed" if passed else "; ".join(failures)
     return Verification(passed=passed, summary=summary, details=details)

@@ -19,7 +19,7 @@ from ..arm import Arm
 from ..collision import CollisionWorld, robot_solids
 from ..plan import Plan
 from ..scene import Scene
-from .events import replay
+from .events import Replay, replay
 
 ROUNDING = 1e-9  # m: surfaces placed exactly against each other (a gripper on the board)
 MAX_LISTED = 50  # contacts listed in the report, one per (stage, kind, body, object)
@@ -35,16 +35,19 @@ class ClearanceSeries:
 
 
 def check_clearance(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                    continuous: bool = True, robot_meshes: dict | None = None) -> dict:
+                    continuous: bool = True, robot_meshes: dict | None = None,
+                    replayed: Replay | None = None) -> dict:
     """The clearance report (goes into the plan's verification). `robot_meshes`: check the
     arm with these meshes (body name -> trimesh) instead of the built-in boxes."""
-    return clearance_with_series(plan, arm, scene, margin, continuous, robot_meshes)[0]
+    return clearance_with_series(plan, arm, scene, margin, continuous, robot_meshes,
+                                 replayed)[0]
 
 
 def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
-                          continuous: bool = True, robot_meshes: dict | None = None
-                          ) -> tuple[dict, ClearanceSeries]:
-    contexts, events = replay(plan, arm, scene)
+                          continuous: bool = True, robot_meshes: dict | None = None,
+                          replayed: Replay | None = None) -> tuple[dict, ClearanceSeries]:
+    replayed = replayed or replay(plan, arm, scene)
+    contexts, events = replayed.contexts, replayed.events
     robot = robot_solids(robot_meshes)
     sites = np.array([arm.pose(plan.stages[e.stage].q[-1])[:3] for e in events
                       if e.kind in ("grasp", "release")]).reshape(-1, 3)
@@ -68,15 +71,16 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         if key not in worlds:
             worlds[key] = CollisionWorld(arm, ctx.objects, robot=robot)
         world = worlds[key]
-        result = world.clearance(stage.q, ctx.opening, ctx.attachment, ctx.allowed,
-                                 contact_below=margin - ROUNDING)
+        result = world.clearance(stage.q, ctx.opening, ctx.attachment,
+                                 contact_below=margin - ROUNDING, touching=ctx.touching)
         series.append(result.distance)
         at_site = _at_sites(arm.pose(stage.q)[:, :3], sites)
         pen = ctx.attachment.body if (ctx.attachment is not None
                                       and ctx.attachment.obj.kind == "pen") else None
         # in transit, what the margin is about: not the pen on the paper
         moving = result if pen is None else world.clearance(
-            stage.q, ctx.opening, ctx.attachment, ctx.allowed | {(pen, "floor")})
+            stage.q, ctx.opening, ctx.attachment, frozenset({(pen, "floor")}),
+            touching=ctx.touching)
         for summary, found in ((worst, result), (transit, moving)):
             candidates = found.distance if summary is worst else np.where(at_site, np.inf,
                                                                           found.distance)
@@ -92,7 +96,8 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         if continuous:
             q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
             times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
-            for contact in world.swept_contacts(q, ctx.opening, ctx.attachment, ctx.allowed):
+            for contact in world.swept_contacts(q, ctx.opening, ctx.attachment,
+                                                touching=ctx.touching):
                 t0, t1 = times[contact.sample], times[contact.sample + 1]
                 record("continuous", k, float(t0 + contact.fraction * (t1 - t0)), contact.body,
                        contact.obj)
@@ -102,7 +107,7 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
             summary["clearance_m"] = None
     listed = sorted(collisions.values(), key=lambda c: (c["stage"], c["time"]))
     report = {
-        "passed": not listed,
+        "passed": not listed and not replayed.faults,
         "robot_geometry": "meshes" if robot_meshes is not None else "built-in boxes",
         "margin_m": margin,
         "min_clearance": worst,
@@ -110,6 +115,7 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         "n_collisions": len(listed),
         "collisions": listed[:MAX_LISTED],
         "events": [e.to_dict() for e in events],
+        "release_faults": [f.to_dict() for f in replayed.faults],
     }
     return report, ClearanceSeries(tuple(series))
 
