@@ -31,13 +31,15 @@ def test_plan_writes_the_plan_and_a_summary_even_when_it_fails(tmp_path, capsys)
 def test_verify_re_checks_and_exits_by_verdict(tmp_path, capsys):
     failing, passing = tmp_path / "a.json", tmp_path / "b.json"
     run(capsys, "plan", TASK_2A, "--out", str(failing))
-    run(capsys, "plan", TASK_2A, "--planner", "baseline-scaled", "--out", str(passing))
+    run(capsys, "plan", TASK_2A, "--planner", "optimised", "--out", str(passing))
     code, stdout, _ = run(capsys, "verify", str(failing))
     assert code == 1 and "verdict: FAILED" in stdout
     code, stdout, _ = run(capsys, "verify", str(passing))
     assert code == 0 and "verdict: PASSED" in stdout
     # a stricter margin than the plan's clearance fails it
-    code, stdout, _ = run(capsys, "verify", str(passing), "--margin", "0.01")
+    details = json.loads(passing.read_text())["verification"]
+    stricter = details["min_clearance_in_transit_m"] + 0.002
+    code, stdout, _ = run(capsys, "verify", str(passing), "--margin", f"{stricter:.4f}")
     assert code == 1 and "contacts" in stdout
 
 
@@ -152,7 +154,7 @@ def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsy
 def test_the_summary_says_what_the_task_planner_chose(planned):
     from tenaci_opt.cli import _summary
 
-    text = _summary(planned(REPO / "tasks" / "2a-demo-day.toml", "optimised").plan, "2a")
+    text = _summary(planned(REPO / "tasks" / "2a-video.toml", "optimised").plan, "2a")
     assert "task planner: 3 transfers (cubes in the order cube 1, cube 2, cube 3)" in text
     assert "the reference's stops kept for" in text
 

@@ -114,7 +114,7 @@ def test_the_ranking_takes_the_fastest_chain(arm, searched, monkeypatch):
     from tenaci_opt.task_planner.estimate import rest_to_rest
 
     monkeypatch.setattr(ranking, "REFERENCE_PREFERENCE", 0.0)
-    steps = list(searched("2a-demo-day").steps)
+    steps = list(searched("2b-every-face").steps)
     chosen, estimate = ranking.ranked(arm, steps)
     home = arm.ik_one(np.array(HOME_POSE))
 
@@ -149,14 +149,17 @@ def test_a_release_off_its_place_is_named(arm, searched):
 
 
 def test_the_plan_records_the_choice_and_the_reference_s_fate(planned):
-    result = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised")
+    """Each transfer says why the reference's stop was or was not taken; in 2a-video the
+    reference's grasps put the fingers into the holder walls, and the note says how deep."""
+    result = planned(REPO / "tasks" / "2a-video.toml", "optimised")
     report = result.plan.settings["task_planner"]
     assert report["order"] == ["cube 1", "cube 2", "cube 3"]
     rows = report["transfers"]
     assert len(rows) == 3 and all(row["clear"] >= 1 for row in rows)
-    assert any(row["reference"].startswith("taken") for row in rows)
     reasons = ("taken", "lets", "not clear", "legs", "differently", "faster", "not checked")
     assert all(any(word in row["reference"] for word in reasons) for row in rows)
+    walls = [row["reference"] for row in rows if row["reference"].startswith("not clear")]
+    assert walls and all("holder" in note and "mm into it" in note for note in walls)
     assert result.plan.verification.passed, result.plan.verification.summary
 
 
@@ -190,7 +193,8 @@ def released_cubes(plan, arm, scene):
     from tenaci_opt.robot_geometry import link5_frame
     from tenaci_opt.verify.events import replay
 
-    contexts, events = replay(plan, arm, scene)
+    replayed = replay(plan, arm, scene)
+    contexts, events = replayed.contexts, replayed.events
     out = []
     for event in events:
         if event.kind == "release":
@@ -245,7 +249,7 @@ def red_faces(plan, arm, scene) -> dict[str, str]:
     normals = {"front": [1, 0, 0], "back": [-1, 0, 0], "up": [0, 0, 1], "down": [0, 0, -1]}
     red = {o.name: o.pose[:3, :3] @ np.array(normals[o.red], float)
            for o in scene.objects if o.kind == "cube"}
-    _, events = replay(plan, arm, scene)
+    events = replay(plan, arm, scene).events
     held = {}
     for event in events:
         link5 = link5_frame(arm, plan.stages[event.stage].q[-1])[:3, :3]
@@ -253,7 +257,7 @@ def red_faces(plan, arm, scene) -> dict[str, str]:
             held[event.obj] = link5.T @ red[event.obj]
         elif event.kind == "release":
             red[event.obj] = link5 @ held.pop(event.obj)
-    final = {o.name: o for o in replay(plan, arm, scene)[0][-1].objects}
+    final = {o.name: o for o in replay(plan, arm, scene).final}
     out = {}
     for name, normal in red.items():
         radial = np.append(final[name].position[:2] / np.linalg.norm(final[name].position[:2]),
@@ -264,10 +268,24 @@ def red_faces(plan, arm, scene) -> dict[str, str]:
     return out
 
 
+def bare_board_task(folder, name: str):
+    """A task file's copy whose cubes stand on the bare board (no holders), in `folder`."""
+    scene = folder / "bare.toml"
+    scene.write_text((REPO / "scenes" / "coursework.toml").read_text().replace(
+        "auto_holders = true", "auto_holders = false"))
+    path = folder / f"{name}.toml"
+    text = (REPO / "tasks" / f"{name}.toml").read_text()
+    path.write_text(text.replace('scene = "../scenes/coursework.toml"', f'scene = "{scene}"'))
+    return path
+
+
 def test_a_rotation_with_a_finish_turns_on_the_way(arm, tmp_path):
-    """A rotate task whose cube has a finish: its one rotation is the move there."""
+    """A rotate task whose cube has a finish: its one rotation is the move there (cubes on
+    the bare board: in the coursework's holders the fingers cannot both grasp low enough to
+    turn the cube and keep out of the walls)."""
+    scene = bare_board_task(tmp_path, "2b-demo-day").parent / "bare.toml"
     task = tmp_path / "rotate.toml"
-    task.write_text(f'kind = "rotate"\nscene = "{REPO / "scenes" / "coursework.toml"}"\n'
+    task.write_text(f'kind = "rotate"\nscene = "{scene}"\n'
                     '[[cubes]]\nstart = [0.15, 0.1]\nred = "back"\nfinish = [-0.1, 0.15]\n')
     stops = choose_stops(load_task(task), arm)
     (step,) = stops.steps
@@ -347,13 +365,24 @@ def test_a_hard_generated_layout_plans_clean(arm, path):
         assert faces[cube.name] == (cube.goal or goal.get(task.kind, cube.red))
 
 
+def test_a_layout_the_holders_rule_out_is_refused_with_what_touches(arm):
+    """A generated stack whose first cube cannot be grasped from its holder without the
+    fingers in its walls or link5 in the next holder: refused in every order, in one line
+    naming the cube and the nearest miss."""
+    with pytest.raises(TaskInfeasibleError) as caught:
+        choose_stops(load_task(REPO / "tests" / "data" / "refused-stack-34-10.toml"), arm)
+    message = str(caught.value)
+    assert "\n" not in message and "'cube 1' (cubes[0])" in message
+    assert "nearest miss" in message and "holder" in message
+
+
 def test_a_stack_whose_order_is_blocked_is_built_in_another(arm, monkeypatch):
     """The stack's orders are searched: with the task's first cube made impossible to put at
     the bottom (standing in for a layout where its place there touches), another order is
     taken and the stack still gets all three."""
     from tenaci_opt.task_planner import search
 
-    path = REPO / "tests" / "data" / "hard-stack-34-10.toml"
+    path = REPO / "tests" / "data" / "hard-stack-34-48.toml"
     searched = search._Search.cube_steps
 
     def blocked_at_the_bottom(self, objects, intent, earlier):
@@ -434,15 +463,15 @@ def test_no_finger_reaches_below_the_cube_it_holds(arm, searched, name):
                 assert points[2].min() >= bottom - BELOW_BOTTOM - 1e-6, (name, step.transfer.action)
 
 
-def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm):
+def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm, tmp_path):
     """The grasp's verdicts kept between transfers of one cube from one world state give each
-    transfer the candidates it gets when checked on its own."""
+    transfer the candidates it gets when checked on its own (2b's cubes on the bare board)."""
     from tenaci_opt.program.goals import task_goals
     from tenaci_opt.program.tasks import task_scene
     from tenaci_opt.task_planner.checks import Grasps, clear_candidates
     from tenaci_opt.task_planner.search import _Search
 
-    task = load_task(REPO / "tasks" / "2b-demo-day.toml")
+    task = load_task(bare_board_task(tmp_path, "2b-demo-day"))
     scene = task_scene(task)
     search = _Search(task, arm, scene, None)
     objects = {o.name: o for o in scene.objects}

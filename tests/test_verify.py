@@ -105,8 +105,8 @@ def test_continuous_check_catches_what_falls_between_samples(tmp_path, arm):
 
 
 def test_joint_jump(planned, arm):
-    result = planned(REPO / "tasks" / "2a-demo-day.toml", "baseline-scaled")
-    assert result.plan.verification.passed
+    result = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised")
+    assert result.plan.verification.passed, result.plan.verification.summary
     stages = list(result.plan.stages)
     k = max(range(len(stages)), key=lambda i: stages[i].t.size)
     q = stages[k].q.copy()
@@ -136,7 +136,8 @@ def test_joint_limit_excess_is_reported(planned, arm):
 
 def test_replayed_world_matches_the_programs(planned, arm):
     result = planned(REPO / "tasks" / "2a-demo-day.toml")
-    contexts, events = replay(result.plan, arm, result.scene)
+    replayed = replay(result.plan, arm, result.scene)
+    contexts, events = replayed.contexts, replayed.events
     assert [e.kind for e in events] == ["grasp", "release"] * 3
     final = {o.name: o for o in contexts[-1].objects}
     for name in ("cube 1", "cube 2", "cube 3"):
@@ -150,7 +151,8 @@ def test_replayed_stack(tmp_path, arm):
                        '[[cubes]]\nstart = [-0.1, 0.15]\nred = "down"\n')
     program = build_program(t, arm)
     plan = plan_of(arm, program.waypoints)
-    contexts, events = replay(plan, arm, task_scene(t))
+    replayed = replay(plan, arm, task_scene(t))
+    contexts, events = replayed.contexts, replayed.events
     assert [e.kind for e in events] == ["grasp", "release"] * 2
     final = {o.name: o for o in contexts[-1].objects}
     np.testing.assert_allclose(final["cube 2"].position[:2], final["cube 1"].position[:2],
@@ -162,20 +164,21 @@ def test_side_approach_place_of_the_demo_day_stack_lands_off_the_stack(planned, 
     """What the reference really did: BASELINE.md's side approach moves the straight place of
     the demo-day stack 25 mm towards the base and 4 cm up, so the first cube lands beside it."""
     result = planned(REPO / "tasks" / "2c-demo-day.toml")
-    contexts, _ = replay(result.plan, arm, result.scene)
+    contexts = replay(result.plan, arm, result.scene).contexts
     cube1 = {o.name: o for o in contexts[-1].objects}["cube 1"]
     assert abs(cube1.position[0] - 0.15) > 0.0125  # off the finish by more than half a cube
 
 
 def test_allowed_contacts_are_only_around_grasps(planned, arm):
     result = planned(REPO / "tasks" / "2a-demo-day.toml")
-    contexts, events = replay(result.plan, arm, result.scene)
+    replayed = replay(result.plan, arm, result.scene)
+    contexts, events = replayed.contexts, replayed.events
     grasp = next(e.stage for e in events if e.kind == "grasp")
-    assert ("finger_left", "cube 1") in contexts[grasp].allowed
-    assert ("finger_left", "holder at cube 1 start") in contexts[grasp + 1].allowed
-    assert not contexts[grasp + 3].allowed or all(
-        "cube 1" in obj or "holder" in obj for _, obj in contexts[grasp + 3].allowed)
-    assert contexts[0].allowed == frozenset()
+    assert ("finger_left", "cube 1") in contexts[grasp].touching
+    assert ("finger_left", "holder at cube 1 start") in contexts[grasp + 1].touching
+    assert not contexts[grasp + 3].touching or all(
+        "cube 1" in obj or "holder" in obj for _, obj in contexts[grasp + 3].touching)
+    assert contexts[0].touching == frozenset()
 
 
 def test_the_margin_applies_in_transit_not_at_the_grasps(planned, arm, monkeypatch):

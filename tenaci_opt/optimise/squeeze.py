@@ -17,7 +17,7 @@ from ..limits import JointLimits
 from ..plan import Stage
 from .solve import MotionSolution
 
-ROUNDS = 6  # measured: mostly 2 or 3 (the second lands within 1e-3 of the shares, either side)
+ROUNDS = 12  # most stop after 2 or 3; a few ring about the shares for longer
 
 
 def squeezed(solution: MotionSolution, set_points: Callable[[MotionSolution], Stage],
