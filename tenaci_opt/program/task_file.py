@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Literal
 
 from ..errors import ConfigFileError
-from ..scene import RED_FACES
+from ..scene import CUBE_SIZE, RED_FACES
 from ..toml_fields import TomlTable
 from .strokes import Arc, Line, Stroke
 
@@ -83,6 +83,35 @@ def _stroke(table: TomlTable) -> Stroke:
     return Arc(start, center, angle)
 
 
+def _check_sites(path: Path, kind: str, cubes: list[CubeTask]) -> None:
+    """Cubes whose sites overlap (centres nearer than a cube's side): two starts; two cubes
+    sent to one place (a stack's cubes go to one on purpose); or a place another cube still
+    stands on when the cube is put there (the cubes are done in the task's order)."""
+    def clash(field: str, at, message: str):
+        raise TaskFileError(path, field, f"{list(at)} {message}")
+
+    def near(a, b) -> bool:
+        return math.dist(a, b) < CUBE_SIZE
+
+    for i, a in enumerate(cubes):
+        for b in cubes[i + 1:]:
+            if near(a.start, b.start):
+                clash(f"{b.field}.start", b.start, f"overlaps {a.name!r} starting at "
+                      f"{list(a.start)} ({a.field}.start); sites must be 25 mm apart")
+    ends = [cubes[0].finish if kind == "stack" else (c.finish or c.start) for c in cubes]
+    for i, a in enumerate(cubes):
+        for j in range(i + 1, len(cubes)):
+            b = cubes[j]
+            if kind != "stack" and near(ends[i], ends[j]):
+                clash(f"{b.field}.finish", ends[j], f"is where {a.name!r} is sent too "
+                      f"({a.field}.finish); two cubes cannot stand in one place")
+            if near(ends[i], b.start) and not near(a.start, b.start):
+                field = f"{cubes[0].field}.finish" if kind == "stack" else f"{a.field}.finish"
+                clash(field, ends[i], f"is where {b.name!r} still stands ({b.field}.start) "
+                      f"when {a.name!r} is put there; move {b.name!r} first, or choose "
+                      "another place")
+
+
 def load_task(path: str | Path) -> Task:
     root = TomlTable.load(path, TaskFileError)
     root.only("kind", "scene", "baseline", "cubes", "strokes", "text")
@@ -113,6 +142,7 @@ def load_task(path: str | Path) -> Task:
         ))
     if kind in ("move", "rotate", "stack") and not cubes:
         root.fail("cubes", f"a {kind!r} task needs at least one [[cubes]] entry")
+    _check_sites(root.path, kind, cubes)
     strokes = tuple(_stroke(t) for t in root.tables("strokes"))
     if kind == "draw" and not strokes and "text" not in root.data:
         root.fail("strokes", "a 'draw' task needs at least one [[strokes]] entry, or a text")
