@@ -18,6 +18,22 @@ PLAN_SCHEMA = 1
 _TOP_KEYS = {"schema", "planner", "limits", "waypoints", "stages", "verification", "settings"}
 
 
+def content_digest(plan: Plan) -> str:
+    """A digest of what the servos would be given: the limits, waypoints and stages (as the
+    plan file holds them), not its verdict or settings."""
+    import hashlib
+
+    data = plan_to_dict(plan)
+    content = {key: data[key] for key in ("planner", "limits", "waypoints", "stages")}
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+def file_digest(path: str | Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def plan_to_dict(plan: Plan) -> dict:
     return {
         "schema": PLAN_SCHEMA,

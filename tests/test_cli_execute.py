@@ -30,6 +30,8 @@ def run(capsys, *argv):
 
 @pytest.fixture(scope="module")
 def plan_file(planned, tmp_path_factory):
+    """The verified plan's first stage: no longer the plan verified, so the tests pass
+    --allow-unverified, as a user insists."""
     plan = planned(TASK_2A, "optimised").plan
     path = tmp_path_factory.mktemp("plans") / "short.json"
     save_plan(replace(plan, stages=plan.stages[:1]), path)
@@ -43,8 +45,8 @@ def one_error_line(err):
 
 
 def test_a_port_that_does_not_exist(plan_file, tmp_path, capsys):
-    code, _, err = run(capsys, "execute", plan_file, "--port", "/dev/ttyNOPE0",
-                       "--log", tmp_path / "run.log")
+    code, _, err = run(capsys, "execute", plan_file, "--allow-unverified",
+                       "--port", "/dev/ttyNOPE0", "--log", tmp_path / "run.log")
     assert code == 2 and "/dev/ttyNOPE0 does not exist" in one_error_line(err)
     assert not (tmp_path / "run.log").exists()
 
@@ -54,8 +56,8 @@ def test_a_busy_port(plan_file, tmp_path, capsys):
         holder = os.open(emulator.path, os.O_RDWR | os.O_NOCTTY)
         fcntl.flock(holder, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another program has it
         try:
-            code, _, err = run(capsys, "execute", plan_file, "--port", emulator.path,
-                               "--log", tmp_path / "run.log")
+            code, _, err = run(capsys, "execute", plan_file, "--allow-unverified",
+                               "--port", emulator.path, "--log", tmp_path / "run.log")
         finally:
             os.close(holder)
         assert code == 2 and "is busy" in one_error_line(err)
@@ -64,8 +66,9 @@ def test_a_busy_port(plan_file, tmp_path, capsys):
 
 def test_a_baud_rate_the_sdk_refuses(plan_file, tmp_path, capsys):
     with BusEmulator() as emulator:
-        code, _, err = run(capsys, "execute", plan_file, "--port", emulator.path, "--baud",
-                           "12345", "--log", tmp_path / "run.log")
+        code, _, err = run(capsys, "execute", plan_file, "--allow-unverified",
+                           "--port", emulator.path, "--baud", "12345",
+                           "--log", tmp_path / "run.log")
         line = one_error_line(err)
         assert code == 2 and "baud rate 12345" in line and "115200" in line
         assert emulator.packets() == []
@@ -90,14 +93,15 @@ def test_the_emulator_program_and_a_dry_run_against_it(plan_file, tmp_path):
         assert line.startswith("emulated bus on /dev/")
         port = line.split()[3]
         dry = subprocess.run([sys.executable, "-m", "tenaci_opt.cli", "execute",
-                              str(plan_file), "--port", port, "--dry-run", "--log",
+                              str(plan_file), "--allow-unverified", "--port", port,
+                              "--dry-run", "--log",
                               str(tmp_path / "dry.log")], capture_output=True, text=True,
                              timeout=120)
         assert dry.returncode == 0, dry.stderr
         assert "run completed (dry run: nothing moved)" in dry.stdout
         # for real, the injected overload stops it: exit 3, the servo and the bit named
         real = subprocess.run([sys.executable, "-m", "tenaci_opt.cli", "execute",
-                               str(plan_file), "--port", port, "--log",
+                               str(plan_file), "--allow-unverified", "--port", port, "--log",
                                str(tmp_path / "real.log")], capture_output=True, text=True,
                               timeout=120)
         assert real.returncode == 3
@@ -137,8 +141,9 @@ def test_ctrl_c_stops_the_arm_and_exits_non_zero(planned, tmp_path):
 
 def test_calibrate_prints_the_fitted_servo_model(plan_file, tmp_path, capsys):
     with BusEmulator(start_ticks={}) as emulator:
-        code, out, err = run(capsys, "execute", plan_file, "--port", emulator.path,
-                             "--move-to-start", "--log", tmp_path / "run.log")
+        code, out, err = run(capsys, "execute", plan_file, "--allow-unverified",
+                             "--port", emulator.path, "--move-to-start",
+                             "--log", tmp_path / "run.log")
     assert code == 0, err
     code, out, _ = run(capsys, "calibrate", tmp_path / "run.log")
     assert code == 0 and "[servo_model]" in out and "position_gain = " in out

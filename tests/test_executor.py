@@ -60,6 +60,9 @@ FAULT_TEST_TRACKING = 0.3
 
 def run(arm, plan, emulator, tmp_path, **settings):
     settings.setdefault("max_tracking_error", FAULT_TEST_TRACKING)
+    # the fault tests run the verified plan's first stages: no longer the plan verified, so
+    # they insist, as a user would, with --allow-unverified
+    settings.setdefault("allow_unverified", True)
     executor = Executor(arm, ExecutorSettings(port=emulator.path, **settings),
                         tmp_path / "run.log", PARAMS)
     return executor.run(plan)
@@ -156,10 +159,62 @@ def test_an_unverified_plan_is_refused_before_the_port_opens(arm, short_plan, tm
         for verification in (Verification.unverified(),
                              Verification(False, "clearance -2 mm", {"clearance": {}})):
             with pytest.raises(PlanRefused, match="verification"):
-                run(arm, replace(short_plan, verification=verification), emulator, tmp_path)
+                run(arm, replace(short_plan, verification=verification), emulator, tmp_path,
+                    allow_unverified=False)
         time.sleep(0.05)
         assert emulator.packets() == []  # nothing was sent at all
     assert not (tmp_path / "run.log").exists()
+
+
+def _edited(plan, how: str):
+    """The verified plan, still marked passed, with one inner stage edited: a set-point that
+    leaps 0.4 rad on joint 2, or the whole stage pitched 0.5 rad down."""
+    k = len(plan.stages) // 2
+    q = plan.stages[k].q.copy()
+    if how == "leap":
+        q[len(q) // 2, 1] += 0.4
+    else:
+        q[:, 3] += 0.5
+    stages = list(plan.stages)
+    stages[k] = replace(stages[k], q=q)
+    return replace(plan, stages=tuple(stages))
+
+
+@pytest.mark.parametrize("how", ["leap", "pitch"])
+def test_an_edited_plan_still_marked_passed_is_refused(arm, plan, tmp_path, how):
+    """The executor verifies the plan it is given again: an edit fails, and nothing is sent."""
+    edited = _edited(plan, how)
+    assert edited.verification.passed  # what the file says
+    with emulator_for(arm, edited) as emulator:
+        with pytest.raises(PlanRefused, match="checked again here") as caught:
+            run(arm, edited, emulator, tmp_path, allow_unverified=False)
+        time.sleep(0.05)
+        assert emulator.packets() == []
+    assert "\n" not in str(caught.value)
+    assert not (tmp_path / "run.log").exists()
+
+
+def test_a_changed_task_file_is_refused_until_verified_again(arm, plan, tmp_path):
+    """Its task file edited (a comment) after the plan was verified: the plan still passes,
+    but it was not verified on this file: refused, saying what changed; `verify --write`
+    records the new verdict, and then it runs (dry)."""
+    from tenaci_opt.cli import main
+    from tenaci_opt.plan_io import load_plan
+
+    task = tmp_path / "task.toml"
+    task.write_text(TASK_2A.read_text().replace('"../scenes/', f'"{REPO}/scenes/'))
+    path = tmp_path / "plan.json"
+    save_plan(replace(plan, settings={**plan.settings, "task": str(task)}), path)
+    assert main(["verify", str(path), "--write"]) == 0
+    task.write_text(task.read_text() + "# moved the board\n")
+    with emulator_for(arm, plan) as emulator:
+        with pytest.raises(PlanRefused, match="the task file changed since it was verified"):
+            run(arm, load_plan(path), emulator, tmp_path, allow_unverified=False)
+        assert emulator.packets() == []
+        assert main(["verify", str(path), "--write"]) == 0
+        summary = run(arm, load_plan(path), emulator, tmp_path, allow_unverified=False,
+                      dry_run=True)
+    assert summary.lines()
 
 
 def test_a_plan_for_other_limits_or_calibration_is_refused(arm, short_plan, tmp_path):

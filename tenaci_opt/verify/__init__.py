@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..arm import Arm
 from ..plan import Plan, Verification
+from ..plan_io import content_digest, file_digest
 from ..program.goals import task_goals
 from ..program.task_file import Task
 from ..scene import Scene
@@ -11,6 +12,14 @@ from .clearance_check import check_clearance
 from .events import replay
 from .limits_check import ORDERS, check_limits
 from .task_done import check_goals
+
+
+def digests(plan: Plan, task: Task | None) -> dict[str, str]:
+    """What this verdict was reached on: the plan's content, and its task and scene files."""
+    out = {"plan": content_digest(plan)}
+    if task is not None:
+        out.update(task=file_digest(task.path), scene=file_digest(task.scene_path))
+    return out
 
 
 def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
@@ -52,6 +61,7 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
         "task": None if outcomes is None else {
             "passed": all(not o.problems for o in outcomes),
             "cubes": [o.to_dict() for o in outcomes]},
+        "digests": digests(plan, task),
     }
     summary = "every check passed" if passed else "; ".join(failures)
     return Verification(passed=passed, summary=summary, details=details)
