@@ -337,6 +337,20 @@ def test_a_blocked_joint_is_held_where_it_stands(arm, short_plan, tmp_path):
                                       - emulator.present_ticks(12)) <= 2)
 
 
+def test_a_servo_faster_than_the_model_is_on_track(arm, plan, tmp_path):
+    """Servos that reach each goal almost at once (through the SDK on a pty), under the
+    default bound: ahead of the executor's model but never past the command, so the whole
+    plan runs, and its worst tracking error is far inside the bound."""
+    bound = ExecutorSettings(port="unused").max_tracking_error
+    instant = ServoParams(position_gain=500.0, velocity_time_constant=0.001,
+                          max_velocity=40.0, max_acceleration=20000.0, step=0.0005)
+    with emulator_for(arm, plan, params=instant) as emulator:
+        summary = run(arm, plan, emulator, tmp_path, allow_unverified=False,
+                      max_tracking_error=bound)
+    assert summary.completed
+    assert summary.worst_tracking_rad < bound / 2
+
+
 def test_a_dropped_reply_is_retried_and_the_run_goes_on(arm, short_plan, tmp_path):
     with emulator_for(arm, short_plan, faults=(Fault("drop", 12, 0.4, 2),)) as emulator:
         summary = run(arm, short_plan, emulator, tmp_path)

@@ -388,8 +388,10 @@ class Executor:
             fields["gripper_ticks"] = int(state.ticks[state.ids.index(self.gripper_id)])
         if self.settings.dry_run:
             return
-        expected = self._expected_at(t_read - self.stream_settings.lead_time)
-        error = np.abs(q - expected)
+        # anywhere between where the model puts the arm (the goals a lead time ago) and the
+        # goal just commanded is on track: a servo faster than the model is no fault
+        low, high = self._goals_between(t_read - self.stream_settings.lead_time, t_read)
+        error = np.maximum(np.maximum(low - q, q - high), 0.0)
         j = int(np.argmax(error))
         if error[j] > self._stats["worst"]:
             self._stats["worst"], self._stats["worst_servo"] = float(error[j]), \
@@ -407,11 +409,15 @@ class Executor:
         while len(self._expected) > 2 and self._expected[1][0] < horizon:
             self._expected.popleft()
 
-    def _expected_at(self, t: float) -> np.ndarray:
-        """Where the goals stood at time t (the arm is expected there a lead later)."""
+    def _goals_between(self, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the least and the greatest goal commanded from `start` to `end`."""
         times = np.array([e[0] for e in self._expected])
         values = np.array([e[1] for e in self._expected])
-        return np.array([np.interp(t, times, values[:, j]) for j in range(4)])
+        ends = np.array([[np.interp(t, times, values[:, j]) for j in range(4)]
+                         for t in (start, end)])
+        inside = values[(times > start) & (times < end)]
+        every = np.vstack([ends, inside])
+        return every.min(axis=0), every.max(axis=0)
 
     def _progress(self, name: str, total: int):
         from tqdm import tqdm
