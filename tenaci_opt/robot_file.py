@@ -39,6 +39,12 @@ from .servos import ServoMap
 from .toml_fields import TomlTable
 
 
+# Far beyond what the arm's XM430 servos do (4.8 rad/s no-load): a value past these is a typo.
+_MOST_LIMITS = {"velocity": 20.0, "acceleration": 2000.0, "jerk": 1e5}
+_MOST_SERVO = {"position_gain": 1e4, "velocity_time_constant": 10.0, "max_velocity": 50.0,
+               "max_acceleration": 1e5, "latency": 1.0, "step": 0.1}
+
+
 def load_robot(path: str | Path) -> Arm:
     """Read and validate a robot file; every error names the file and the field."""
     root = TomlTable.load(path, RobotFileError)
@@ -59,6 +65,10 @@ def load_robot(path: str | Path) -> Arm:
         )
     except InvalidInputError as exc:
         raise RobotFileError(root.path, "limits", str(exc)) from None
+    for key, most in _MOST_LIMITS.items():
+        if max(getattr(limits, key)) > most:
+            limits_table.fail(key, f"{list(getattr(limits, key))} is beyond what a joint of this "
+                                   f"arm could do (at most {most:g})")
 
     servos_table = root.table("servos") or TomlTable({}, root.path, "servos", RobotFileError)
     servos_table.only("ids", "offsets")
@@ -89,7 +99,7 @@ def load_servo_model(path: str | Path) -> ServoParams:
     for name in names:
         if table.has(name):
             values[name] = table.integer(name, 0) if name == "baud_rate" else \
-                table.number(name, required=True)
+                table.number(name, required=True, high=_MOST_SERVO.get(name))
     try:
         return ServoParams(**values)
     except InvalidInputError as exc:

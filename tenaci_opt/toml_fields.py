@@ -90,7 +90,9 @@ class TomlTable:
         ):
             self.fail(key, f"must be a finite number, got {value!r}")
         if (low is not None and value < low) or (high is not None and value > high):
-            self.fail(key, f"value {value!r} is outside the allowed range {low}..{high}")
+            allowed = (f"{low}..{high}" if low is not None and high is not None
+                       else f"at least {low}" if low is not None else f"at most {high}")
+            self.fail(key, f"value {value!r} is outside the allowed range ({allowed})")
         return float(value)
 
     def vector(self, key: str, length: int, default=None, required: bool = False) -> tuple:

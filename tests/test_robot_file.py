@@ -60,6 +60,7 @@ offsets = [0.01, -0.02, 0.0, 0.06]
         ("[gripper]\nid = 12", "gripper.id", "differ from the joint ids"),
         ("limits = 3", "limits", "must be a table"),
         ("name = = 3", None, "not valid TOML"),
+        ("[limits]\nvelocity = 1e308", "limits.velocity", "beyond what a joint"),
     ],
 )
 def test_bad_robot_files_name_file_field_and_rule(tmp_path, text, field, words):
@@ -92,4 +93,12 @@ def test_the_servo_model_is_configured_in_the_robot_file(tmp_path):
         load_servo_model(path)
     path.write_text("[servo_model]\nlatency = -0.001\n")
     with pytest.raises(RobotFileError, match="servo_model.*latency"):
+        load_servo_model(path)
+
+
+def test_a_servo_model_past_what_a_servo_could_be_is_refused(tmp_path):
+    from tenaci_opt.robot_file import load_servo_model
+
+    path = write(tmp_path, "[servo_model]\nposition_gain = 1e308\n")
+    with pytest.raises(RobotFileError, match=r"servo_model.position_gain: .*at most 10000"):
         load_servo_model(path)
