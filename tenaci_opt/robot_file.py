@@ -38,7 +38,6 @@ from .servo.params import ServoParams
 from .servos import ServoMap
 from .toml_fields import TomlTable
 
-
 # Far beyond what the arm's XM430 servos do (4.8 rad/s no-load): a value past these is a typo.
 _MOST_LIMITS = {"velocity": 20.0, "acceleration": 2000.0, "jerk": 1e5}
 _MOST_SERVO = {"position_gain": 1e4, "velocity_time_constant": 10.0, "max_velocity": 50.0,
