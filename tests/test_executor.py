@@ -343,7 +343,7 @@ def test_a_servo_faster_than_the_model_is_on_track(arm, plan, tmp_path):
     plan runs, and its worst tracking error is far inside the bound."""
     bound = ExecutorSettings(port="unused").max_tracking_error
     instant = ServoParams(position_gain=500.0, velocity_time_constant=0.001,
-                          max_velocity=40.0, max_acceleration=20000.0, step=0.0005)
+                          max_velocity=40.0, max_acceleration=20000.0)
     with emulator_for(arm, plan, params=instant) as emulator:
         summary = run(arm, plan, emulator, tmp_path, allow_unverified=False,
                       max_tracking_error=bound)
