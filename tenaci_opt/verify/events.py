@@ -192,11 +192,6 @@ def let_go(obj: SceneObject, pose: np.ndarray, objects, scene: Scene, stage: int
     return placed, flatten, faults
 
 
-def settle(obj: SceneObject, pose: np.ndarray, objects, scene: Scene) -> SceneObject:
-    """The object let go at `pose`, at rest (see `let_go`)."""
-    return let_go(obj, pose, objects, scene)[0]
-
-
 def red_direction(cube: SceneObject) -> np.ndarray | None:
     """A cube's red face as a direction in the world (None for other objects)."""
     if cube.kind != "cube" or cube.red not in _FACES:
