@@ -405,20 +405,32 @@ def test_the_candidates_contacts_are_the_verification_s(arm):
     the same distances, on random configurations over the demo-day board."""
     from tenaci_opt.collision import CollisionWorld
     from tenaci_opt.program.tasks import task_scene
-    from tenaci_opt.task_planner.contacts import arm_misses, world_of
+    from tenaci_opt.task_planner.contacts import (
+        arm_poses,
+        checked_pairs,
+        contacts_at,
+        floor_checked,
+        world_of,
+    )
 
     objects = task_scene(load_task(REPO / "tasks" / "2c-demo-day.toml")).objects
     rng = np.random.default_rng(4)
     q = rng.uniform(arm.limits.lower_array * 0.7, arm.limits.upper_array * 0.7, (1500, 4))
     opening = arm.gripper.opening("open")
-    mine = arm_misses(world_of(arm, objects), q, opening, "here", required=0.002)
+    around = world_of(arm, objects)
+    pairs = checked_pairs(around.owners, frozenset())
+    poses = arm_poses(around, q, opening)
+    found: dict[int, float] = {}
+    for k, _, _, d in contacts_at(around, poses, np.broadcast_to(pairs, (len(q), *pairs.shape)),
+                                  np.broadcast_to(floor_checked(frozenset()), poses.shape[:2]),
+                                  0.002):
+        found[k] = min(found.get(k, np.inf), d)
     theirs = CollisionWorld(arm, objects, near=0.003).clearance(q, opening, None,
                                                                 contact_below=0.002)
     worst: dict[int, float] = {}
     for k, _, obj, d in theirs.contacts:
         if obj != "floor" or d > -0.04:  # FCL's board is a 5 cm slab
             worst[k] = min(worst.get(k, np.inf), d)
-    found = {k: m.distance for k, m in enumerate(mine) if m is not None}
     deep = {k for k, d in found.items() if d <= -0.04}
     assert len(worst) > 100
     assert set(found) - deep == set(worst) - deep

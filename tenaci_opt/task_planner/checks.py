@@ -107,10 +107,12 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     objects = list(dict.fromkeys(o for phase in checks for o in phase.world.objects))
     world = world_of(arm, objects)
     owner = [o for o in objects for _ in range(solid_count(o))]  # each static's object
-    # every pair is measured: those a phase allows may touch, up to the tolerance
-    pairs = np.array([np.array([o in set(phase.world.objects) for o in owner], dtype=bool)[None]
-                      & checked_pairs(world.owners, frozenset()) for phase in checks])
-    floor = np.array([floor_checked(frozenset()) for phase in checks])
+    # every pair is measured (those a phase allows may touch, up to the tolerance), each phase
+    # against its own objects
+    present = np.array([[o in members for o in owner]
+                        for members in (set(phase.world.objects) for phase in checks)], dtype=bool)
+    pairs = present[:, None, :] & checked_pairs(world.owners, frozenset())[None]
+    floor = np.tile(floor_checked(frozenset()), (len(checks), 1))
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor)
 
 

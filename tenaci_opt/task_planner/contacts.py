@@ -270,29 +270,6 @@ def contacts_at(around: Surroundings, pose: np.ndarray, pairs: np.ndarray, floor
             *_floor_contacts(pose, floor, required)]
 
 
-def pose_misses(around: Surroundings, pose: np.ndarray, where: str,
-                allowed: frozenset = frozenset(), required: float = ROOMY) -> list[Miss | None]:
-    """Per sample of the arm's solids' poses (n, solids, 4, 4): the worst contact the arm (no
-    carried object) makes with the surroundings closer than `required`, or None; `allowed`
-    pairs are not checked."""
-    contacts = [*_object_contacts(around, pose, checked_pairs(around.owners, allowed), required),
-                *_floor_contacts(pose, floor_checked(allowed), required)]
-    worst: list[Miss | None] = [None] * len(pose)
-    for k, body, obj, distance in contacts:
-        miss = Miss(body, obj, distance, required, where)
-        if worst[k] is None or miss.shortfall > worst[k].shortfall:
-            worst[k] = miss
-    return worst
-
-
-def arm_misses(around: Surroundings, q: np.ndarray, opening: float, where: str,
-               allowed: frozenset = frozenset(), required: float = ROOMY
-               ) -> list[Miss | None]:
-    """`pose_misses` at configurations q (n, 4) with this opening."""
-    return pose_misses(around, arm_poses(around, np.atleast_2d(q), opening), where, allowed,
-                       required)
-
-
 def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
                 body: str | None = None) -> Miss | None:
     """The worst contact of `obj` (a carried cube at one pose) with `objects` and the floor:
