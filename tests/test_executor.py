@@ -60,6 +60,8 @@ FAULT_TEST_TRACKING = 0.3
 
 def run(arm, plan, emulator, tmp_path, **settings):
     settings.setdefault("max_tracking_error", FAULT_TEST_TRACKING)
+    # the emulator shares this process: on a loaded machine its replies can be late
+    settings.setdefault("retries", 6)
     # the fault tests run the verified plan's first stages: no longer the plan verified, so
     # they insist, as a user would, with --allow-unverified
     settings.setdefault("allow_unverified", True)

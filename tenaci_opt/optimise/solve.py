@@ -11,6 +11,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..limits import JointLimits
+from ..self_collision import elbow_fold_limit
 from .arm_floor import SOLIDS
 from .between_knots import cubics_leave_limits, near_limits
 from .layout import Layout
@@ -192,10 +193,23 @@ def _longest_interval(kind: str, settings: OptimiserSettings) -> float:
     return interval_bound(kind) / (settings.drawing_pace if kind == "segment" else 1.0)
 
 
+FOLD_SPAN = 0.2  # rad of shoulder motion beyond the seed's that the elbow's bound allows for
+
+
 def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs,
                  solid_rows: np.ndarray, limited: bool, pen: bool) -> Structure:
     return Structure(tuple((p.kind, p.intervals) for p in motion.phases),
                      len(floor_rows), len(pairs.sphere), len(solid_rows), limited, pen)
+
+
+def _elbow_bound(upper: float, seed_q: np.ndarray, ends: np.ndarray) -> float:
+    """The elbow's upper bound for a motion: no further than the forearm clears the shoulder
+    over the shoulder angles near the seed's, unless the seed or a stop is folded further
+    (a bound the seed breaks leaves the solver no feasible start)."""
+    reach = np.concatenate([seed_q[:, 1], ends[:, 1]])
+    shoulder = np.linspace(reach.min() - FOLD_SPAN, reach.max() + FOLD_SPAN, 32)
+    folded = max(seed_q[:, 2].max(), ends[:, 2].max())
+    return float(max(min(upper, elbow_fold_limit(shoulder).min()), folded))
 
 
 def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
@@ -212,6 +226,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     ends = np.stack([q_start, q_end])
     lower = np.minimum(np.array(limits.lower) + POSITION_INSET, ends.min(axis=0))
     upper = np.maximum(np.array(limits.upper) - POSITION_INSET, ends.max(axis=0))
+    upper[2] = _elbow_bound(upper[2], seed_q, ends)
     v_max, a_max, j_max = kept_bounds(limits, settings)
     q_lo = np.tile(lower[:, None], (1, n_knots))
     q_hi = np.tile(upper[:, None], (1, n_knots))

@@ -14,6 +14,7 @@ from ..arm import Arm
 from ..collision import CONTACT_TOLERANCE
 from ..robot_geometry import opening_touching
 from ..scene import CUBE_SIZE, SceneObject
+from ..self_collision import elbow_fold_limit
 from ..shapes import transform
 from .candidates import LEG_HEIGHTS, Candidate, Pool, around, enumerate_candidates
 from .contacts import (
@@ -35,6 +36,7 @@ from .estimate import rest_to_rest
 from .transfer import Transfer
 
 BATCH = 8  # candidates checked at once (then twice as many, and so on)
+FOREARM = 0.124  # m from the elbow to the wrist
 ENOUGH = 4  # clear candidates kept per transfer for the ranking
 REFINE = 0.002  # m: a transfer with nothing clear is searched more finely about misses this near
 
@@ -156,8 +158,20 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
         miss = Miss(body, obj, distance, needed, phases_[i].where)
         if k not in first or first[k][0] > i or miss.shortfall > first[k][1].shortfall:
             first[k] = (i, miss)
+    for k, miss in _folded(legs).items():
+        first.setdefault(k, (-1, miss))
     return [Verdict(first[k][1], False) if k in first else Verdict(None, roomy[k])
             for k in range(n)]
+
+
+def _folded(legs: np.ndarray) -> dict[int, Miss]:
+    """The candidates whose legs (n, heights, 4) fold the elbow past where the forearm meets
+    the shoulder bracket; the distance is the wrist end's arc past it (the forearm's length
+    times the angle), a measure of how far, not a clearance."""
+    past = legs[..., 2] - elbow_fold_limit(legs[..., 1])
+    return {int(k): Miss("link4", "link2", -float(past[k].max()) * FOREARM, 0.0,
+                         "with the elbow folded")
+            for k in np.flatnonzero((past > 0).any(axis=1))}
 
 
 @dataclass

@@ -41,10 +41,17 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
     if not limits["jumps"]["passed"]:
         failures.append(f"{limits['jumps']['count']} joint jumps "
                         f"(up to {limits['jumps']['max_rad']:.2f} rad)")
-    if clearance["collisions"]:
-        first = clearance["collisions"][0]
-        failures.append(f"{clearance['n_collisions']} contacts (first: {first['body']} with "
-                        f"{first['object']}, stage {first['stage']}, {first['kind']})")
+    with_itself = clearance["self_collision"]["contacts"]
+    if clearance["n_collisions"] > len(with_itself):
+        first = next((c for c in clearance["collisions"] if c["kind"] != "self"), None)
+        failures.append(f"{clearance['n_collisions'] - len(with_itself)} contacts" + (
+            "" if first is None else f" (first: {first['body']} with {first['object']}, "
+            f"stage {first['stage']}, {first['kind']})"))
+    if with_itself:
+        deepest = min(with_itself, key=lambda c: c["distance_m"])
+        failures.append(f"{len(with_itself)} self-contacts (deepest: {deepest['body']} "
+                        f"{-deepest['distance_m'] * 1000:.1f} mm into {deepest['object']}, "
+                        f"stage {deepest['stage']})")
     for fault in replayed.faults:
         failures.append(f"{fault.text()} (stage {fault.stage})")
     for outcome in outcomes or ():

@@ -19,6 +19,7 @@ from ..arm import Arm
 from ..collision import CollisionWorld, robot_solids
 from ..plan import Plan
 from ..scene import Scene
+from ..self_collision import SELF_TOLERANCE, SelfCollision
 from .events import Replay, replay
 
 ROUNDING = 1e-9  # m: surfaces placed exactly against each other (a gripper on the board)
@@ -65,6 +66,8 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
             entry["distance_m"] = min(entry.get("distance_m", np.inf), distance)
 
     worlds: dict[tuple, CollisionWorld] = {}
+    self_collision = SelfCollision(arm)
+    closest_self = {"distance_m": None, "stage": None, "time": None, "bodies": None}
     previous_q = None
     for k, (stage, ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
         key = tuple(id(o) for o in ctx.objects)
@@ -93,14 +96,23 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
             touching_only = at_site[i] or (body == pen and obj == "floor")
             if distance < -ROUNDING or not touching_only:
                 record("discrete", k, float(stage.t[i]), body, obj, distance)
+        # a stage's path begins where the last one ended
+        q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
+        times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
         if continuous:
-            q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
-            times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
             for contact in world.swept_contacts(q, ctx.opening, ctx.attachment,
                                                 touching=ctx.touching):
-                t0, t1 = times[contact.sample], times[contact.sample + 1]
-                record("continuous", k, float(t0 + contact.fraction * (t1 - t0)), contact.body,
-                       contact.obj)
+                record("continuous", k, _time_at(times, contact.sample, contact.fraction),
+                       contact.body, contact.obj)
+        own = self_collision.check(q, ctx.opening, ctx.attachment, between=continuous)
+        for contact in own.contacts:
+            record("self", k, _time_at(times, contact.sample, contact.fraction), contact.body,
+                   contact.other, contact.distance)
+        if own.closest_pair is not None and (closest_self["distance_m"] is None
+                                             or own.closest < closest_self["distance_m"]):
+            closest_self.update(distance_m=own.closest, stage=k,
+                                time=_time_at(times, own.closest_sample, 0.0),
+                                bodies=list(own.closest_pair))
         previous_q = stage.q[-1]
     for summary in (worst, transit):
         if not np.isfinite(summary["clearance_m"]):
@@ -112,12 +124,21 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         "margin_m": margin,
         "min_clearance": worst,
         "min_clearance_in_transit": transit,
+        "self_collision": {"geometry": "the ROBOTIS meshes (surface points, distance grids)",
+                           "tolerance_m": SELF_TOLERANCE, "closest": closest_self,
+                           "contacts": [c for c in listed if c["kind"] == "self"]},
         "n_collisions": len(listed),
         "collisions": listed[:MAX_LISTED],
         "events": [e.to_dict() for e in events],
         "release_faults": [f.to_dict() for f in replayed.faults],
     }
     return report, ClearanceSeries(tuple(series))
+
+
+def _time_at(times: np.ndarray, sample: int, fraction: float) -> float:
+    """The time `fraction` of the way from set-point `sample` to the next."""
+    later = times[min(sample + 1, len(times) - 1)]
+    return float(times[sample] + fraction * (later - times[sample]))
 
 
 def _at_sites(tcp: np.ndarray, sites: np.ndarray) -> np.ndarray:
