@@ -27,7 +27,7 @@ HOME_POSE = (0.0, 0.274, 0.2048, 0.0)
 class Arm:
     """One arm: its DH chain in servo angles, joint limits, servo map and gripper.
 
-    Angles are servo angles (ROBOT.md): positive q1 turns the arm to its left, positive
+    Angles are servo angles (docs/robot.md): positive q1 turns the arm to its left, positive
     q2..q4 pitch it forward/down; the tool pose is (x, y, z, pitch), pitch = -(q2 + q3 + q4).
     """
 

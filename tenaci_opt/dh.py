@@ -37,7 +37,7 @@ class DHRow:
         ]
 
 
-# ROBOT.md's table. The report's Table 1 uses DH angles (the negated servo angles of joints
+# docs/robot.md's table. The report's Table 1 uses DH angles (the negated servo angles of joints
 # 2-4); the signs here make the chain take servo angles directly.
 OPENMANIPULATOR_X_DH: tuple[DHRow, ...] = (
     DHRow(0.0, 0.0, 0.0, offset=math.pi / 2, joint=0, sign=1.0),

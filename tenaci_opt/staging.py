@@ -1,4 +1,4 @@
-"""The reference's "waypoints to stages" procedure (BASELINE.md), step by step.
+"""The reference's "waypoints to stages" procedure (docs/baseline.md), step by step.
 
 Walk the waypoints from the second. An ungrouped waypoint gets a direct trajectory from the
 one before (a rest-to-rest cubic in task space); a run of grouped waypoints gets one natural

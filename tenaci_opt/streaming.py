@@ -298,7 +298,7 @@ def approach_stream(limits: JointLimits, q_from, q_to, speed: float = 0.2,
     return generator.streamed(period, 0.0, registers or StreamSettings().registers)
 
 
-REFERENCE_REGISTERS = ProfileRegisters(200, 50)  # what the coursework's code wrote (ROBOT.md)
+REFERENCE_REGISTERS = ProfileRegisters(200, 50)  # what the coursework's code wrote (docs/robot.md)
 
 
 def reference_stream(plan: Plan, registers: ProfileRegisters = REFERENCE_REGISTERS

@@ -1,4 +1,4 @@
-"""The baseline pinned to BASELINE.md on the reference team's demo-day layout."""
+"""The baseline pinned to docs/baseline.md on the reference team's demo-day layout."""
 
 import math
 

@@ -161,7 +161,7 @@ def test_replayed_stack(tmp_path, arm):
 
 
 def test_side_approach_place_of_the_demo_day_stack_lands_off_the_stack(planned, arm):
-    """What the reference really did: BASELINE.md's side approach moves the straight place of
+    """What the reference really did: docs/baseline.md's side approach moves the straight place of
     the demo-day stack 25 mm towards the base and 4 cm up, so the first cube lands beside it."""
     result = planned(REPO / "tasks" / "2c-demo-day.toml")
     contexts = replay(result.plan, arm, result.scene).contexts

@@ -26,7 +26,7 @@ Y_RANGE = (-0.075, 0.275)
 RADIUS = (0.14, 0.25)  # m from joint 1: the coursework's nearest location is (0.1, 0.1)
 SPACING = 0.075  # m between locations: a holder, the open fingers and the next holder
 KINDS = ("move", "rotate", "stack")
-START_FACES = ("front", "back", "down")  # as the coursework started them (ROBOT.md)
+START_FACES = ("front", "back", "down")  # as the coursework started them (docs/robot.md)
 ATTEMPTS = 200
 # the coursework board of this checkout (tenaci-opt is installed from it, `pip install -e .`)
 SCENE = Path(__file__).resolve().parents[2] / "scenes" / "coursework.toml"

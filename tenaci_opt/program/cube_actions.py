@@ -1,4 +1,4 @@
-"""Cube actions: move (facing down, or straight), and the two rotations (BASELINE.md)."""
+"""Cube actions: move (facing down, or straight), and the two rotations (docs/baseline.md)."""
 
 from __future__ import annotations
 
@@ -133,7 +133,7 @@ class RotateCube:
         above_start = _above(ctx, W(pose(start.x, start.y, pick.safe_z + start.rise, pick.pitch),
                                     "open", t["above_start"], f"{label} above_start", Role.VIA),
                              pick, start.rise)
-        # BASELINE.md: in rotations the search and the side approach apply to every waypoint
+        # docs/baseline.md: in rotations the search and the side approach apply to every waypoint
         # (the demo-day stack needs it: its straight place at 0.13 m has no IK otherwise).
         grip = _above(ctx, W(pose(start.x, start.y, pick.grip_z + start.rise, pick.pitch),
                              "hold_cube", t["grip"], f"{label} grip"), pick, start.rise)
@@ -164,7 +164,7 @@ def avoidance_bounces(ctx: ProgramContext, waypoints: list[Waypoint]) -> list[Wa
             choice = ctx.arm.ik_first_valid(middle)
             q = choice.q.copy()
             q[1] -= p.avoidance_lift
-            # No mid-point IK: insert nothing (BASELINE.md). Nor where lowering q2 leaves its
+            # No mid-point IK: insert nothing (docs/baseline.md). Nor where lowering q2 leaves its
             # range: the bounce would have no IK for the joint-space fallback.
             if bool(choice.valid) and bool(np.all(q >= ctx.arm.limits.lower_array)):
                 out.append(Waypoint.at(ctx.arm.pose(q), before.gripper, time=0.0,

@@ -12,7 +12,7 @@ from ..scene import RED_FACES
 Rotation = Literal["pick_down_place_straight", "pick_straight_place_down"]
 ROTATIONS: tuple[Rotation, ...] = ("pick_down_place_straight", "pick_straight_place_down")
 
-# Each action turns the cube 90 degrees about the tangential axis (BASELINE.md).
+# Each action turns the cube 90 degrees about the tangential axis (docs/baseline.md).
 FACE_AFTER: dict[Rotation, dict[str, str]] = {
     "pick_down_place_straight": {"up": "back", "front": "up", "down": "front", "back": "down"},
     "pick_straight_place_down": {"back": "up", "up": "front", "front": "down", "down": "back"},

@@ -1,6 +1,6 @@
-"""The reference planner's numbers (BASELINE.md), in one place.
+"""The reference planner's numbers (docs/baseline.md), in one place.
 
-Values marked "assumed" are not in BASELINE.md (the reference tuned them on the robot and did
+Values marked "assumed" are not in docs/baseline.md (the reference tuned them on the robot and did
 not publish them); they are the project's choice, and configuration.
 """
 
@@ -54,7 +54,7 @@ class BaselineParams:
     pen_updown_time: float = 0.3  # assumed
 
 
-# Times of the building blocks (s), as BASELINE.md lists them.
+# Times of the building blocks (s), as docs/baseline.md lists them.
 MOVE_TIMES = {"above_start": 0.3, "grip": 0.12, "lift": 0.12, "above_finish": 0.2,
               "place": 0.12, "retreat": 0.12}
 PICK_DOWN_PLACE_STRAIGHT_TIMES = {"above_start": 0.6, "grip": 0.12, "lift": 0.12,

@@ -1,5 +1,5 @@
 """The reference's reachability tricks: the joint-limit orientation search, the radial
-offset, and the top -> side approach (BASELINE.md)."""
+offset, and the top -> side approach (docs/baseline.md)."""
 
 from __future__ import annotations
 

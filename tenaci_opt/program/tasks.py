@@ -1,6 +1,6 @@
 """Task programs: a task file becomes actions, and the actions become one waypoint list.
 
-The high-level programs follow BASELINE.md: 2a moves each cube; 2b rotates each cube in place
+The high-level programs follow docs/baseline.md: 2a moves each cube; 2b rotates each cube in place
 until red is up; 2c stacks every cube at the first finish with red facing away. Beyond the
 reference, any start and goal red face is planned by a breadth-first search over the two
 rotation actions (fewest rotations first), rotating in place and making the last rotation the
