@@ -13,10 +13,12 @@ from tenaci_opt.self_collision import (
     SELF_TOLERANCE,
     SelfCollision,
     SurfacesFileError,
+    _fold_table,
     elbow_fold_limit,
     link_surfaces,
 )
 from tenaci_opt.shapes import Primitive, translation
+from tenaci_opt.task_planner.checks import _folded
 
 from .conftest import REPO
 from .test_robot_geometry import MESHES, needs_meshes
@@ -135,3 +137,21 @@ def test_the_elbow_fold_limit_is_where_the_forearm_meets_the_shoulder(arm, check
         before, after = check.distances(surfaces["link2"], surfaces["link4"],
                                         body_frames(arm, q, OPEN).frames)
         assert before >= 0.0 > after, (q2, limit, before, after)
+
+
+def test_a_surfaces_file_without_the_fold_table_is_a_clear_error(tmp_path):
+    partial = tmp_path / "link_surfaces.npz"
+    np.savez(partial, grid=np.array(0.001))
+    with pytest.raises(SurfacesFileError, match="fold limits"):
+        _fold_table.__wrapped__(partial)
+
+
+def test_the_task_planner_refuses_legs_folded_past_the_elbows_limit():
+    limit = float(elbow_fold_limit(0.0))
+    legs = np.zeros((2, 3, 4))
+    legs[:, :, 2] = limit - 0.05
+    legs[1, 1, 2] = limit + 0.05  # one height of the second candidate folds too far
+    folded = _folded(legs)
+    assert set(folded) == {1}
+    assert (folded[1].body, folded[1].obj) == ("link4", "link2")
+    assert folded[1].distance < 0

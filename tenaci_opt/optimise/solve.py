@@ -39,6 +39,7 @@ from .transcription import (
 # Largest violation of a constraint (in the solver's units: m, rad, tolerances) a solution
 # may keep: IPOPT's own default acceptance is 1e-4.
 CONSTRAINT_VIOLATION = 1e-5
+FOLD_SPAN = 0.2  # rad of shoulder motion beyond the seed's that the elbow's bound allows for
 USUAL_TOLERANCE_XY = 0.0005  # m a vertical leg or a stroke may stray, unless asked otherwise
 
 
@@ -191,9 +192,6 @@ class SolveEffort:
 def _longest_interval(kind: str, settings: OptimiserSettings) -> float:
     """A slower stroke may take proportionally longer per interval."""
     return interval_bound(kind) / (settings.drawing_pace if kind == "segment" else 1.0)
-
-
-FOLD_SPAN = 0.2  # rad of shoulder motion beyond the seed's that the elbow's bound allows for
 
 
 def structure_of(motion: Motion, floor_rows: np.ndarray, pairs: Pairs,

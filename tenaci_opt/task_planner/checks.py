@@ -12,6 +12,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..collision import CONTACT_TOLERANCE
+from ..dh import OPENMANIPULATOR_X_DH
 from ..robot_geometry import opening_touching
 from ..scene import CUBE_SIZE, SceneObject
 from ..self_collision import elbow_fold_limit
@@ -36,9 +37,9 @@ from .estimate import rest_to_rest
 from .transfer import Transfer
 
 BATCH = 8  # candidates checked at once (then twice as many, and so on)
-FOREARM = 0.124  # m from the elbow to the wrist
 ENOUGH = 4  # clear candidates kept per transfer for the ranking
 REFINE = 0.002  # m: a transfer with nothing clear is searched more finely about misses this near
+FOREARM = OPENMANIPULATOR_X_DH[5].a  # m from the elbow to the wrist
 
 
 @dataclass(frozen=True)
