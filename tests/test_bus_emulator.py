@@ -17,23 +17,35 @@ from dynamixel_sdk import (
 
 from tenaci_opt.bus import control_table as table
 from tenaci_opt.bus.emulator import SYNC_WRITE, BusEmulator
+from tenaci_opt.bus.emulator_process import EmulatorProcess, EmulatorProcessError
 from tenaci_opt.bus.faults import Fault
 from tenaci_opt.errors import InvalidInputError
 from tenaci_opt.execute.servo_bus import ServoBus
 
 
-@pytest.fixture
-def bus():
-    with BusEmulator(ids=(1, 2, 11)) as emulator:
+def _served(emulator):
+    with emulator:
         port = PortHandler(emulator.path)
         assert port.openPort()
         yield emulator, port, PacketHandler(2.0)
         port.closePort()
 
 
+@pytest.fixture
+def bus():
+    """The emulator in its own process, as timing on a loaded machine needs."""
+    yield from _served(EmulatorProcess(ids=(1, 2, 11)))
+
+
+@pytest.fixture
+def bus_in_process():
+    """The emulator in this process, for the tests that reach into its servos."""
+    yield from _served(BusEmulator(ids=(1, 2, 11)))
+
+
 def read(packets, port, servo: int, address: int, size: int = 4) -> int:
     """A register's value, asked again should the reply time out (a busy machine can keep the
-    emulator's thread past the SDK's packet timeout, ~34 ms); any other failure fails."""
+    emulator's reply past the SDK's packet timeout, ~34 ms); any other failure fails."""
     reader = packets.read1ByteTxRx if size == 1 else packets.read4ByteTxRx
     for _ in range(3):
         value, result, error = reader(port, servo, address)
@@ -56,8 +68,8 @@ def test_one_sync_write_is_the_e_manual_packet_byte_for_byte(bus):
     assert emulator.servos[2].value("goal_position") == 170
 
 
-def test_the_ping_reply_is_the_e_manual_status_packet(bus):
-    emulator, port, packets = bus
+def test_the_ping_reply_is_the_e_manual_status_packet(bus_in_process):
+    emulator, port, packets = bus_in_process
     servo = emulator.servos[1]
     servo.memory[0:2] = (1030).to_bytes(2, "little")  # the e-Manual's example servo
     servo.memory[6] = 0x26
@@ -164,8 +176,8 @@ def test_broadcast_ping_answers_in_id_order(bus):
     assert result == COMM_SUCCESS and sorted(ids) == [1, 2, 11]
 
 
-def test_reboot_clears_a_hardware_error(bus):
-    emulator, port, packets = bus
+def test_reboot_clears_a_hardware_error(bus_in_process):
+    emulator, port, packets = bus_in_process
     packets.write1ByteTxRx(port, 1, 64, 1)
     emulator.servos[1].raise_hardware_error(emulator.now(), 0x20)
     value, result, error = packets.read1ByteTxRx(port, 1, 70)
@@ -178,7 +190,7 @@ def test_reboot_clears_a_hardware_error(bus):
 
 def test_injected_reply_faults():
     faults = (Fault("crc", 1, 0.0, 1), Fault("drop", 2, 0.0, 1), Fault("vanish", 11, 0.0))
-    with BusEmulator(ids=(1, 2, 11), faults=faults) as emulator:
+    with EmulatorProcess(ids=(1, 2, 11), faults=faults) as emulator:
         port = PortHandler(emulator.path)
         port.openPort()
         packets = PacketHandler(2.0)
@@ -192,6 +204,15 @@ def test_injected_reply_faults():
         assert packets.ping(port, 11)[1] == COMM_RX_TIMEOUT  # gone for good
         assert packets.ping(port, 11)[1] == COMM_RX_TIMEOUT
         port.closePort()
+
+
+def test_the_emulator_process_is_asked_only_while_it_runs():
+    emulator = EmulatorProcess(ids=(1,), start_ticks={1: 1000})
+    with emulator:
+        assert emulator.present_ticks(1) == 1000 and not emulator.servos[1].torque_on
+        assert emulator.now() > 0
+    with pytest.raises(EmulatorProcessError, match="not running .*present_ticks"):
+        emulator.present_ticks(1)
 
 
 @pytest.mark.parametrize("text, fault", [

@@ -14,6 +14,7 @@ import pytest
 from PIL import Image
 
 from tenaci_opt.bus.emulator import BusEmulator
+from tenaci_opt.bus.emulator_process import EmulatorProcess
 from tenaci_opt.cli import main
 from tenaci_opt.plan_io import save_plan
 
@@ -140,7 +141,7 @@ def test_ctrl_c_stops_the_arm_and_exits_non_zero(planned, tmp_path):
 
 
 def test_calibrate_prints_the_fitted_servo_model(plan_file, tmp_path, capsys):
-    with BusEmulator(start_ticks={}) as emulator:
+    with EmulatorProcess(start_ticks={}) as emulator:
         code, out, err = run(capsys, "execute", plan_file, "--allow-unverified",
                              "--port", emulator.path, "--move-to-start",
                              "--log", tmp_path / "run.log")

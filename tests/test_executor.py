@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from tenaci_opt.bus.emulator import SYNC_WRITE, WRITE, BusEmulator
+from tenaci_opt.bus.emulator_process import EmulatorProcess
 from tenaci_opt.bus.faults import Fault
 from tenaci_opt.execute.errors import ArmRefused, ExecutionFault, PlanRefused
 from tenaci_opt.execute.executor import Executor, ExecutorSettings
@@ -47,9 +48,12 @@ def start_ticks(arm, plan, offset=None):
     return ticks
 
 
-def emulator_for(arm, plan, offset=None, **fields):
+def emulator_for(arm, plan, offset=None, in_process=False, **fields):
+    """The emulated arm at the plan's start, in a process of its own so that its servos keep
+    time on a loaded machine; `in_process` for the tests that reach into its servos' memory."""
     fields.setdefault("params", PARAMS)
-    return BusEmulator(start_ticks=start_ticks(arm, plan, offset), **fields)
+    kind = BusEmulator if in_process else EmulatorProcess
+    return kind(start_ticks=start_ticks(arm, plan, offset), **fields)
 
 
 # These tests are about refusals and faults, not tracking quality: a wider bound than the
@@ -60,7 +64,7 @@ FAULT_TEST_TRACKING = 0.3
 
 def run(arm, plan, emulator, tmp_path, **settings):
     settings.setdefault("max_tracking_error", FAULT_TEST_TRACKING)
-    # the emulator shares this process: on a loaded machine its replies can be late
+    # a loaded machine can hold any reply past the SDK's timeout now and then
     settings.setdefault("retries", 6)
     # the fault tests run the verified plan's first stages: no longer the plan verified, so
     # they insist, as a user would, with --allow-unverified
@@ -253,7 +257,7 @@ def test_a_missing_servo_is_refused_before_torque(arm, short_plan, tmp_path):
 
 
 def test_a_servo_of_the_wrong_model_is_refused(arm, short_plan, tmp_path):
-    with emulator_for(arm, short_plan) as emulator:
+    with emulator_for(arm, short_plan, in_process=True) as emulator:
         emulator.servos[13].memory[0:2] = (1060).to_bytes(2, "little")
         with pytest.raises(ArmRefused, match=r"servo 13 \(joint 3\) is a XL430-W250"):
             run(arm, short_plan, emulator, tmp_path)
@@ -261,7 +265,7 @@ def test_a_servo_of_the_wrong_model_is_refused(arm, short_plan, tmp_path):
 
 
 def test_a_standing_hardware_error_is_refused(arm, short_plan, tmp_path):
-    with emulator_for(arm, short_plan) as emulator:
+    with emulator_for(arm, short_plan, in_process=True) as emulator:
         emulator.servos[12].raise_hardware_error(emulator.now(), 0x04)
         with pytest.raises(ArmRefused, match="servo 12 .* overheating"):
             run(arm, short_plan, emulator, tmp_path)

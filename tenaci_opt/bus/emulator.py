@@ -131,6 +131,12 @@ class BusEmulator:
             self.servos[servo_id].refresh(self.now())
             return self.servos[servo_id].value("present_position")
 
+    def value(self, servo_id: int, name: str) -> int:
+        """A control-table item of one servo, as it stands now."""
+        with self._lock:
+            self.servos[servo_id].refresh(self.now())
+            return self.servos[servo_id].value(name)
+
     def packets(self, code: int | None = None) -> list[Received]:
         with self._lock:
             return [r for r in self.received if code is None or r.packet.code == code]
