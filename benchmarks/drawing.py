@@ -1,16 +1,15 @@
-"""Drawing accuracy against time, as the servo model predicts it, on the demo-day pattern
-(tasks/3-demo-day) and "ENJOY!" (tasks/3-enjoy); and ruckig's compute time per cycle.
+"""Drawing accuracy against time on the demo-day pattern (tasks/3-demo-day), as the servo model
+predicts it over its parameter band; and ruckig's compute time per cycle.
 
-    pip install -e . && python benchmarks/drawing.py [--out docs/figures/drawing-tradeoff.png]
+    pip install -e . && python benchmarks/drawing.py [--samples 8] [--out FIGURE]
 
-- baseline: the reference's knobs, set-point period 0.1 / 0.05 s and a uniform time scale,
-  streamed the coursework's way (every set-point a goal, 200/50 ms profile, 115200 Bd);
-- optimised: the optimiser's drawing at decreasing paces, streamed with ruckig (10 ms, 30/10 ms
-  profile, 1 Mbps), and its fastest drawing under tracking bounds (each stroke's own pace,
-  found by halving: solve, simulate, adjust).
-
-Goal (issue 5): the optimised drawing reaches the accuracy the model gives the reference's
-27 s drawing in at most a third of the time the baseline needs for it.
+- The reference's drawings at 7, 11 and 27 s, streamed as the coursework did (four
+  acknowledged writes per set-point at 115200 Bd, then 25 ms; those are the times the arm
+  took), each with the band's median and worst shape error.
+- Whether the band agrees with the coursework report: 27 s almost perfect, 7 s visibly off.
+- The optimised drawing's fastest time within the visible bound (0.5 mm of shape error in the
+  band's worst case), with and without compensation, as a ratio to the time the reference
+  needs for that worst-case accuracy (goal: at most 1/3).
 """
 
 from __future__ import annotations
@@ -22,84 +21,112 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm
+from tenaci_opt.coursework_stream import coursework_stream
 from tenaci_opt.drawing_tradeoff import (
-    TrackingBound,
+    VISIBLE,
     TrackingBoundError,
     baseline_point,
+    coursework_scale,
+    drawing_band,
     fastest_within,
     optimised_point,
 )
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.plotting import plot_tradeoff
+from tenaci_opt.servo.params import ServoParams
 from tenaci_opt.streaming import stream_plan
 
-TASKS = Path(__file__).resolve().parents[1] / "tasks"
-TASK_TIMES = (7.1, 9.0, 11.0, 15.0, 20.0, 27.0)  # s: 7.1 is the reference's own timing
-PACES = (1.0, 0.7, 0.5, 0.35, 0.2)
+TASK = Path(__file__).resolve().parents[1] / "tasks" / "3-demo-day.toml"
+REPORTED = (7.0, 11.0, 27.0)  # s: the report's drawings
+SWEEP = (7.0, 9.0, 11.0, 15.0, 20.0, 27.0, 40.0, 60.0)  # s as the arm took them
+PACES = (1.0, 0.5, 0.2)
+MEASURES = (("shape_max_mm", "shape max"), ("shape_rms_mm", "shape rms"),
+            ("max_mm", "on sheet max"))
 
 
 def row(point) -> str:
-    return (f"  {point.planner:<10}{point.setting:<28}{point.task_time:>8.2f}"
-            f"{point.drawing_time:>9.2f}{point.rms_mm:>10.3f}{point.max_mm:>10.3f}")
+    cells = "".join(f"{point.median(m):>9.3f}{point.worst(m):>8.3f}" for m, _ in MEASURES)
+    return f"  {point.planner:<10}{point.setting:<40}{point.task_time:>7.2f}{cells}"
 
 
-def time_for(points, rms_mm: float) -> float:
-    """The shortest task time at which a sweep reaches `rms_mm` (interpolated; inf if never)."""
+def header() -> str:
+    names = "".join(f"{label:>17}" for _, label in MEASURES)
+    return (f"  {'planner':<10}{'setting':<40}{'time s':>7}{names}\n"
+            f"  {'':<57}" + "   median   worst" * len(MEASURES))
+
+
+def time_needed(points, bound_mm: float) -> float:
+    """The shortest time at which the sweep's worst shape max is within `bound_mm`
+    (interpolated on a log scale of the error; inf if never)."""
     points = sorted(points, key=lambda p: p.task_time)
-    for slower, faster in zip(points[1:], points[:-1], strict=False):
-        if faster.rms_mm <= rms_mm:
-            return faster.task_time
-        if slower.rms_mm <= rms_mm:  # between the two, on a log scale of the error
-            w = np.log(faster.rms_mm / rms_mm) / np.log(faster.rms_mm / slower.rms_mm)
-            return faster.task_time + w * (slower.task_time - faster.task_time)
-    return points[-1].task_time if points[-1].rms_mm <= rms_mm else float("inf")
+    errors = [p.worst("shape_max_mm") for p in points]
+    for k, (point, error) in enumerate(zip(points, errors, strict=True)):
+        if error <= bound_mm:
+            if k == 0:
+                return point.task_time
+            w = np.log(errors[k - 1] / bound_mm) / np.log(errors[k - 1] / error)
+            return points[k - 1].task_time + w * (point.task_time - points[k - 1].task_time)
+    return float("inf")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=8, help="parameter sets in the band")
     parser.add_argument("--out", default="drawing-tradeoff.png", help="the plot (png)")
     args = parser.parse_args()
     arm = Arm.default()
-    series = {}
-    for task in ("3-demo-day", "3-enjoy"):
-        path = TASKS / f"{task}.toml"
-        own = plan_task(path, "baseline", arm).plan.duration
-        print(f"{task}: {'planner':<10}{'setting':<28}{'task s':>8}{'draw s':>9}"
-              f"{'rms mm':>10}{'max mm':>10}")
-        for period in (0.1, 0.05):
-            points = [baseline_point(path, arm, period, t / own) for t in TASK_TIMES]
-            series[f"{task} baseline, period {period:g} s"] = points
-            for p in points:
-                print(row(p))
-        optimised = [optimised_point(path, arm, pace) for pace in PACES]
-        series[f"{task} optimised"] = optimised
-        for p in optimised:
-            print(row(p))
-        reference_27 = baseline_point(path, arm, 0.05, 27.0 / own)
-        baseline_needs = min(time_for(series[f"{task} baseline, period {p:g} s"],
-                                      reference_27.rms_mm) for p in (0.1, 0.05))
-        print(f"  the reference's 27 s drawing, modelled: rms {reference_27.rms_mm:.3f} mm, "
-              f"max {reference_27.max_mm:.3f} mm; the baseline needs {baseline_needs:.1f} s "
-              "for that rms")
-        bounds = [TrackingBound(0.5, 1.5), TrackingBound(reference_27.rms_mm,
-                                                         reference_27.max_mm)]
-        series[f"{task} optimised, fastest within a bound"] = within = []
-        for bound in bounds:
-            try:
-                best = fastest_within(path, arm, bound)
-                within.append(best)
-                ratio = best.task_time / baseline_needs
-                print(f"  fastest optimised within rms {bound.rms_mm:.3f} / max "
-                      f"{bound.max_mm:.3f} mm: {best.task_time:.2f} s ({best.setting}; rms "
-                      f"{best.rms_mm:.3f}, max {best.max_mm:.3f}); / baseline's time for "
-                      f"the 27 s accuracy: {ratio:.3f} (goal <= 1/3)")
-            except TrackingBoundError as exc:
-                print(f"  within rms {bound.rms_mm:.3f} / max {bound.max_mm:.3f} mm: {exc}")
-        print()
-    saved = plot_tradeoff(series, args.out, reference_time=27.0)
+    reference_band = drawing_band(ServoParams(baud_rate=115_200), args.samples)
+    band = drawing_band(samples=args.samples)
+    own = coursework_stream(plan_task(TASK, "baseline", arm, period=0.05).plan).duration
+    print(f"{TASK.name}: the reference's own timing takes {own:.1f} s streamed as the "
+          f"coursework did; band of {args.samples} parameter sets (seed 0); shape error: the "
+          "marks off the strokes once the whole drawing is shifted onto them (mm)")
+    print(header())
+    sweep = [baseline_point(TASK, arm, 0.05, coursework_scale(TASK, arm, 0.05, t),
+                            reference_band) for t in SWEEP]
+    for point in sweep:
+        print(row(point))
+    reported = {t: min(sweep, key=lambda p, t=t: abs(p.task_time - t)) for t in REPORTED}
+    fine, coarse = reported[27.0], reported[7.0]
+    print(f"  the report: 27 s almost perfect, 7 s visibly off. The band: 27 s draws within "
+          f"{fine.median('shape_max_mm'):.2f} mm (median) and {fine.worst('shape_max_mm'):.2f}"
+          f" mm (worst) of shape error, 7 s within {coarse.median('shape_max_mm'):.2f} / "
+          f"{coarse.worst('shape_max_mm'):.2f} mm.")
+    agrees = fine.worst("shape_max_mm") <= VISIBLE.max_mm < coarse.median("shape_max_mm")
+    print("  agrees with the report" if agrees else
+          "  does NOT agree with the report: " + (
+              "the 27 s drawing is visibly off in the band's worst case"
+              if fine.worst("shape_max_mm") > VISIBLE.max_mm
+              else "the 7 s drawing is within a pen line"))
+    needs = time_needed(sweep, VISIBLE.max_mm)
+    print(f"  the reference needs {needs:.1f} s for {VISIBLE.max_mm} mm of shape error in "
+          f"the band's worst case" if np.isfinite(needs) else
+          f"  the reference never draws within {VISIBLE.max_mm} mm in the band's worst case "
+          f"up to {SWEEP[-1]:.0f} s")
+    print()
+    print(header())
+    series = {"reference (coursework stream)": sweep}
+    for compensate in (False, True):
+        paced = [optimised_point(TASK, arm, pace, band, compensate=compensate)
+                 for pace in PACES]
+        for point in paced:
+            print(row(point))
+        series[f"optimised{', compensated' if compensate else ''}"] = paced
+        try:
+            best = fastest_within(TASK, arm, VISIBLE, band, compensate=compensate)
+        except TrackingBoundError as exc:
+            print(f"  within the visible bound{' (compensated)' if compensate else ''}: {exc}")
+            continue
+        print(row(best))
+        ratio = best.task_time / needs
+        print(f"  fastest within {VISIBLE.max_mm} mm in the band's worst case"
+              f"{', compensated' if compensate else ''}: {best.task_time:.2f} s; / the "
+              f"reference's {needs:.1f} s: {ratio:.3f} (goal <= 1/3)")
+    print()
+    saved = plot_tradeoff(series, args.out, reference_time=27.0, measure="shape_max_mm")
     print(f"plot: {saved}")
 
-    plan = plan_task(TASKS / "3-enjoy.toml", "optimised", arm).plan
+    plan = plan_task(TASK.parent / "3-enjoy.toml", "optimised", arm).plan
     started = time.perf_counter()
     streamed = stream_plan(plan, arm.limits)
     wall = time.perf_counter() - started

@@ -149,27 +149,48 @@ def cmd_simulate(args) -> int:
     from .plan_io import load_plan
     from .robot_file import load_servo_model
     from .servo import ServoParams, simulate
+    from .servo.loads import plan_loads
     from .streaming import StreamSettings, stream_plan
-    from .tracking import drawing_accuracy, stop_accuracy
+    from .tracking import stop_accuracy
     from .waypoint import Role
 
     plan = load_plan(args.plan)
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
     params = load_servo_model(args.robot) if args.robot else ServoParams()
     streamed = stream_plan(plan, arm.limits, StreamSettings.for_period(args.period))
-    response = simulate(streamed.command, params)
     us = streamed.compute_us
     print(f"{args.plan}: streamed in {len(us)} cycles of {args.period * 1000:g} ms "
           f"({streamed.command.t[-1]:.2f} s with the holds at gripper commands; ruckig "
           f"{np.median(us):.0f} us a cycle)")
     if any(w.role is Role.PASS_THROUGH for w in plan.waypoints):
-        d = drawing_accuracy(arm, plan, response, streamed.stream_time)
-        print(f"drawing: {d.drawing_time:.2f} s, pen tip off the strokes rms {d.rms_mm:.3f} mm, "
-              f"max {d.max_mm:.3f} mm")
+        _print_drawing(arm, plan, streamed, params, args)
+    response = simulate(streamed.command, params,
+                        loads=plan_loads(arm, plan, streamed.stream_time, params))
     for stop in stop_accuracy(arm, plan, response, streamed.stream_time):
         print(f"  {stop.name}: {stop.deviation_mm:.2f} mm off when the plan is there, "
               f"settled in {stop.settling_time:.3f} s")
     return 0
+
+
+def _print_drawing(arm, plan, streamed, params, args):
+    """The pen's error: the nominal model's, or the band's median and worst."""
+    from .drawing_tradeoff import drawing_band, drawing_params, simulated_drawing
+
+    band = drawing_band(params, args.band, args.seed) if args.band else [drawing_params(params)]
+    whole, _ = simulated_drawing(arm, plan, streamed.command, streamed.stream_time, band,
+                                 args.compensate, streamed.arrival_lag)
+    how = "compensated goals" if args.compensate else "goals as planned"
+    d = whole[0]
+    print(f"drawing ({how}): {d.drawing_time:.2f} s; pen tip off the strokes rms "
+          f"{d.rms_mm:.3f} mm, max {d.max_mm:.3f} mm; its shape rms {d.shape_rms_mm:.3f} mm, "
+          f"max {d.shape_max_mm:.3f} mm (the whole drawing shifted {d.shift_mm:.2f} mm)")
+    if args.band:
+        print(f"over the band ({len(band)} parameter sets, seed {args.seed}): median / worst")
+        for measure, label in (("rms_mm", "rms"), ("max_mm", "max"),
+                               ("shape_rms_mm", "shape rms"), ("shape_max_mm", "shape max"),
+                               ("shift_mm", "shift")):
+            values = [getattr(a, measure) for a in whole]
+            print(f"  {label:<10}{np.median(values):8.3f} /{max(values):8.3f} mm")
 
 
 def cmd_execute(args) -> int:
@@ -186,6 +207,7 @@ def cmd_execute(args) -> int:
     settings = ExecutorSettings(
         port=args.port, baud_rate=args.baud, period=args.period,
         max_tracking_error=args.max_tracking_error, move_to_start=args.move_to_start,
+        compensate=not args.no_compensate,
         dry_run=args.dry_run, allow_unverified=args.allow_unverified,
         allow_other_robot=args.allow_other_robot, progress=sys.stderr.isatty())
     log_path = free_log_path(args.log)
@@ -225,7 +247,8 @@ def cmd_emulate(args) -> int:
     for number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(number, lambda *_: done.set())
     with BusEmulator(ids=ids, baud_rate=args.baud, params=params, faults=faults,
-                     start_ticks=start, keep_packets=False, record=args.record) as bus:
+                     start_ticks=start, keep_packets=False, record=args.record,
+                     arm=arm) as bus:
         print(f"emulated bus on {bus.path} (servos {', '.join(map(str, ids))}, XM430-W350, "
               f"{args.baud} Bd); Ctrl-C to stop", flush=True)
         print(f"  tenaci-opt execute PLAN --port {bus.path} --baud {args.baud}", flush=True)
@@ -247,20 +270,22 @@ def cmd_calibrate(args) -> int:
     from .execute.run_log import load_run_log
     from .robot_file import load_servo_model
     from .servo import ServoParams
-    from .servo.calibrate import FITTED, fit_servo_model
+    from .servo.calibrate import fit_servo_model
 
     log = load_run_log(args.log)
     start = load_servo_model(args.robot) if args.robot else ServoParams(
         baud_rate=int(log.header.get("baud", 1_000_000)))
-    fit = fit_servo_model(log.servo_log(), start)
+    fit = fit_servo_model(log.servo_log(), start, _load_arm(args.robot))
     print(f"{args.log}: fitted to {len(log.cycles)} cycles; present-position residual "
           f"{fit.rms_rad * 1000:.2f} mrad rms (was {fit.rms_rad_before * 1000:.2f} with the "
           f"starting values), {fit.iterations} evaluations")
     print("[servo_model]   # paste into your robot file")
     for f in dataclass_fields(ServoParams):
         value = getattr(fit.params, f.name)
-        note = "   # fitted" if f.name in FITTED else ""
-        print(f"{f.name} = {value:.6g}{note}")
+        note = "   # fitted" if f.name in fit.fitted else ""
+        text = f"[{', '.join(f'{v:.6g}' for v in value)}]" if isinstance(value, tuple) \
+            else f"{value:.6g}"
+        print(f"{f.name} = {text}{note}")
     return 0
 
 
@@ -350,6 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--robot", help="robot file: limits and [servo_model]")
     simulate.add_argument("--period", type=_positive, default=0.01,
                           help="stream period in s (default 0.01)")
+    simulate.add_argument("--band", type=_band_samples, nargs="?", const=8, default=0,
+                          metavar="N", help="a drawing's error over N parameter sets of the "
+                                            "servo model's band (default 8): median and worst")
+    simulate.add_argument("--seed", type=int, default=0, help="of the band's sample")
+    simulate.add_argument("--compensate", action="store_true",
+                          help="pre-compensate the goals for the modelled sag and backlash")
     simulate.set_defaults(handler=cmd_simulate)
 
     execute = sub.add_parser("execute", help="run a verified plan on the arm (or the emulator)")
@@ -368,6 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="everything but the writes that move servos")
     execute.add_argument("--move-to-start", action="store_true",
                          help="if the arm is away from the plan's start, go there slowly first")
+    execute.add_argument("--no-compensate", action="store_true",
+                         help="write the plan's goals as they are, not moved against the "
+                              "modelled sag and backlash (docs/servo-model.md)")
     execute.add_argument("--max-tracking-error", type=_positive, default=0.15,
                          help="rad a joint may lag where it should be before the run stops")
     execute.add_argument("--allow-unverified", action="store_true",
@@ -454,6 +488,14 @@ def _whole(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be 1 or more")
+    return value
+
+
+def _band_samples(text: str) -> int:
+    """Parameter sets of the servo model's band: 2 to 200."""
+    value = _whole(text)
+    if not 2 <= value <= 200:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed 2 to 200 parameter sets")
     return value
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .arm import Arm
 from .errors import PlanFileError
-from .plan import Plan
+from .plan import Plan, Verification
 from .planners import PlanningProblem, get_planner
 from .planners.base import Planner
 from .program.task_file import Task, load_task
@@ -26,9 +26,11 @@ class PlannedTask:
 
 
 def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
-              period: float | None = None, margin: float | None = None) -> PlannedTask:
+              period: float | None = None, margin: float | None = None,
+              verify: bool = True) -> PlannedTask:
     """Plan a task file with the named planner (or this planner) and verify the result (the
-    set-point period and the clearance margin default to the planner's). A planner that
+    set-point period and the clearance margin default to the planner's; `verify=False` leaves
+    the plan unverified, for studies of its timing). A planner that
     `searches_stops` gets the cube tasks' stops from the task planner instead of the
     reference's program, which refuses a task no candidate can do (`TaskInfeasibleError`)."""
     planner_impl = get_planner(planner) if isinstance(planner, str) else planner
@@ -48,7 +50,9 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
     problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
                               stops_searched=stops is not None)
     plan = planner_impl.plan(problem)
-    plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin, task=task))
+    verdict = verify_plan(plan, arm, scene, margin=margin, task=task) if verify \
+        else Verification.unverified()
+    plan = replace(plan, verification=verdict)
     return PlannedTask(program, plan, scene)
 
 

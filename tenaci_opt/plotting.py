@@ -195,23 +195,28 @@ def plot_configuration(arm: Arm, q, path: str | Path) -> Path:
 
 
 def plot_tradeoff(series: dict[str, list], path: str | Path, reference_time: float | None = None,
-                  title: str = "Drawing accuracy against time (servo model)") -> Path:
-    """Pen-tip RMS and max deviation (log scale) against the task's time, one line per
-    series (name -> TradeoffPoints, as `drawing_tradeoff` makes them)."""
-    fig, (rms_axes, max_axes) = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
+                  title: str = "Drawing accuracy against time (servo model's band)",
+                  measure: str = "shape_max_mm") -> Path:
+    """One `DrawingAccuracy` measure (log scale) against the time the arm takes: the band's
+    median (left) and worst case (right), one line per series (name -> TradeoffPoints, as
+    `drawing_tradeoff` makes them)."""
+    fig, (median_axes, worst_axes) = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True,
+                                                  sharey=True)
     for name, points in series.items():
         points = sorted(points, key=lambda p: p.task_time)
         times = [p.task_time for p in points]
-        rms_axes.plot(times, [p.rms_mm for p in points], "o-", label=name)
-        max_axes.plot(times, [p.max_mm for p in points], "o-", label=name)
-    for axes, what in ((rms_axes, "RMS"), (max_axes, "max")):
+        median_axes.plot(times, [p.median(measure) for p in points], "o-", label=name)
+        worst_axes.plot(times, [p.worst(measure) for p in points], "o-", label=name)
+    label = measure.removesuffix("_mm").replace("_", " ")
+    for axes, what in ((median_axes, "median"), (worst_axes, "worst case")):
         axes.set_yscale("log")
-        axes.set_xlabel("task time (s)")
-        axes.set_ylabel(f"pen-tip deviation, {what} (mm)")
+        axes.set_xlabel("time the arm takes (s)")
+        axes.set_ylabel(f"pen {label} (mm), {what} of the band")
         axes.grid(True, which="both", alpha=0.3)
+        axes.axhline(0.5, color="tab:red", linestyle="--", lw=0.8, label="a pen line (0.5 mm)")
         if reference_time is not None:
             axes.axvline(reference_time, color="grey", linestyle=":", label="reference 27 s")
-    rms_axes.legend(fontsize=8)
+    median_axes.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     saved = save_figure(fig, path)

@@ -15,7 +15,8 @@ offsets = [0.0, 0.0, 0.0, 0.0]        # rad, calibration of this robot
 [gripper]
 id = 15
 [servo_model]                # the servo model's parameters (`tenaci_opt.servo.params`)
-position_gain = 25.0         # 1/s, and velocity_time_constant, max_velocity, ...
+position_gain = 22.1         # 1/s, and velocity_time_constant, max_velocity, ...
+backlash = [0.0044, 0.0044, 0.0044, 0.0044]   # rad: one number, or one per joint
 ```
 """
 
@@ -34,14 +35,15 @@ from .limits import (
     POSITION_PRESETS,
     JointLimits,
 )
-from .servo.params import ServoParams
+from .servo.params import PER_JOINT, ServoParams
 from .servos import ServoMap
 from .toml_fields import TomlTable
 
 # Far beyond what the arm's XM430 servos do (4.8 rad/s no-load): a value past these is a typo.
 _MOST_LIMITS = {"velocity": 20.0, "acceleration": 2000.0, "jerk": 1e5}
 _MOST_SERVO = {"position_gain": 1e4, "velocity_time_constant": 10.0, "max_velocity": 50.0,
-               "max_acceleration": 1e5, "latency": 1.0, "step": 0.1}
+               "max_acceleration": 1e5, "latency": 1.0, "step": 0.1, "stall_torque": 50.0,
+               "backlash": 0.1, "supply_voltage": 16.0, "payload": 1.0, "pen_drag": 10.0}
 
 
 def load_robot(path: str | Path) -> Arm:
@@ -96,9 +98,16 @@ def load_servo_model(path: str | Path) -> ServoParams:
     table.only(*names)
     values = {}
     for name in names:
-        if table.has(name):
-            values[name] = table.integer(name, 0) if name == "baud_rate" else \
-                table.number(name, required=True, high=_MOST_SERVO.get(name))
+        if not table.has(name):
+            continue
+        if name in ("baud_rate", "quantise"):
+            values[name] = table.integer(name, 0)
+        elif name in PER_JOINT and isinstance(table.data.get(name), list):
+            values[name] = table.vector(name, 4)
+            if max(values[name]) > _MOST_SERVO[name]:
+                table.fail(name, f"values {list(values[name])} past {_MOST_SERVO[name]}")
+        else:
+            values[name] = table.number(name, required=True, high=_MOST_SERVO.get(name))
     try:
         return ServoParams(**values)
     except InvalidInputError as exc:

@@ -8,7 +8,7 @@ by default the two are the same.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,8 +28,13 @@ SETTLED = 0.0005  # m from the stop
 class DrawingAccuracy:
     rms_mm: float  # deviation from the strokes of what the pen tip marks on the paper
     max_mm: float
-    drawing_time: float  # s from the first touch of the paper to the last
+    drawing_time: float  # s from the first touch of the paper to the last (on the clock)
     samples: int
+    # the same once the whole drawing is shifted onto the strokes as well as it goes (the
+    # shape's error, which the eye judges; a uniform sag moves the drawing, not its shape)
+    shape_rms_mm: float = float("nan")
+    shape_max_mm: float = float("nan")
+    shift_mm: float = float("nan")  # that shift's length
 
 
 @dataclass(frozen=True)
@@ -58,14 +63,31 @@ def _strokes(plan: Plan) -> list[np.ndarray]:
     return strokes
 
 
-def _distance_to_polylines(points: np.ndarray, polylines: list[np.ndarray]) -> np.ndarray:
-    """(n,) distance from points (n, 2) to the nearest segment of any polyline."""
+def _offsets_to_polylines(points: np.ndarray, polylines: list[np.ndarray]) -> np.ndarray:
+    """(n, 2) from points (n, 2) to the nearest point on any polyline."""
     starts = np.concatenate([p[:-1] for p in polylines])
     ends = np.concatenate([p[1:] for p in polylines])
-    return np.linalg.norm(points - nearest_on_segments(starts, ends, points), axis=1)
+    return nearest_on_segments(starts, ends, points) - points
 
 
-def _pen_tip_in_link5(arm: Arm, plan: Plan) -> np.ndarray:
+def _distance_to_polylines(points: np.ndarray, polylines: list[np.ndarray]) -> np.ndarray:
+    """(n,) distance from points (n, 2) to the nearest segment of any polyline."""
+    return np.linalg.norm(_offsets_to_polylines(points, polylines), axis=1)
+
+
+SHIFT_ROUNDS = 10  # of moving the marks by their mean offset to the strokes
+
+
+def _shape_deviation(points: np.ndarray, polylines: list[np.ndarray]):
+    """(n,) distance of the marks from the strokes once all are shifted by the one vector
+    that brings them closest (iterated nearest points), and that vector."""
+    shift = np.zeros(2)
+    for _ in range(SHIFT_ROUNDS):
+        shift += _offsets_to_polylines(points + shift, polylines).mean(axis=0)
+    return _distance_to_polylines(points + shift, polylines), shift
+
+
+def pen_tip_in_link5(arm: Arm, plan: Plan) -> np.ndarray:
     """Where the pen tip sits in the link5 frame: under the TCP on the paper (z = 0) at the
     first drawing point."""
     first = next(w for w in plan.waypoints if w.role is Role.PASS_THROUGH)
@@ -90,8 +112,8 @@ def _same(t):
 
 
 def _ink(arm: Arm, plan: Plan, response: ServoResponse, clock, step: float):
-    """Plan times (k,) at which the pen marks the paper, the mark's deviation from the strokes
-    there (mm), and the drawing window (first, last)."""
+    """Plan times (k,) at which the pen marks the paper, the marks (k, 2) m, the intended
+    strokes, and the drawing window (first, last)."""
     strokes = _strokes(plan)
     if not strokes:
         raise InvalidInputError("the plan draws nothing: it has no pass-through waypoints")
@@ -99,40 +121,57 @@ def _ink(arm: Arm, plan: Plan, response: ServoResponse, clock, step: float):
     # all the ink from the touch-down before the first stroke to the lift after the last
     # (a lagging arm may still be on the paper when the plan has lifted)
     t = np.arange(first, last + 0.5, step)
-    tip_local = _pen_tip_in_link5(arm, plan)
+    tip_local = pen_tip_in_link5(arm, plan)
     link5 = body_frames(arm, response.at(clock(t)), 0.0).frames["link5"]
     tips = link5 @ tip_local
     inked = tips[:, 2] <= INKS
-    deviation = _distance_to_polylines(tips[inked, :2], strokes) * 1000 if inked.any() \
-        else np.zeros(0)
-    return t[inked], deviation, (first, last)
+    return t[inked], tips[inked, :2], strokes, (first, last)
 
 
-def _accuracy(deviation: np.ndarray, drawing_time: float) -> DrawingAccuracy:
+def _accuracy(deviation: np.ndarray, drawing_time: float,
+              shape: np.ndarray | None = None, shift: np.ndarray | None = None
+              ) -> DrawingAccuracy:
     if deviation.size == 0:
         return DrawingAccuracy(float("nan"), float("nan"), drawing_time, 0)
-    return DrawingAccuracy(float(np.sqrt(np.mean(deviation**2))), float(deviation.max()),
-                           drawing_time, int(deviation.size))
+    accuracy = DrawingAccuracy(float(np.sqrt(np.mean(deviation**2))), float(deviation.max()),
+                               drawing_time, int(deviation.size))
+    if shape is None:
+        return accuracy
+    return replace(accuracy, shape_rms_mm=float(np.sqrt(np.mean(shape**2))),
+                   shape_max_mm=float(shape.max()), shift_mm=float(np.linalg.norm(shift)))
+
+
+def _deviations(marks: np.ndarray, strokes: list[np.ndarray]):
+    """The marks' deviation (mm) on the sheet and in shape, and the shape's shift (mm)."""
+    if not marks.size:
+        return np.zeros(0), np.zeros(0), np.zeros(2)
+    shape, shift = _shape_deviation(marks, strokes)
+    return _distance_to_polylines(marks, strokes) * 1000, shape * 1000, shift * 1000
 
 
 def drawing_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
                      step: float = 0.002) -> DrawingAccuracy:
-    _, deviation, (first, last) = _ink(arm, plan, response, clock, step)
-    return _accuracy(deviation, last - first)
+    _, marks, strokes, (first, last) = _ink(arm, plan, response, clock, step)
+    deviation, shape, shift = _deviations(marks, strokes)
+    drawing_time = float(np.ravel(clock(last))[0] - np.ravel(clock(first))[0])
+    return _accuracy(deviation, drawing_time, shape, shift)
 
 
 def stroke_accuracy(arm: Arm, plan: Plan, response: ServoResponse, clock=_same,
                     step: float = 0.002) -> dict[str, DrawingAccuracy]:
     """The same per stage that ends on a drawing point (in an optimised plan, a stroke), by
-    the stage's name; `drawing_time` is the stage's duration."""
-    t, deviation, _ = _ink(arm, plan, response, clock, step)
+    the stage's name; `drawing_time` is the stage's duration. The shape's error is each
+    stroke's once the whole drawing is shifted."""
+    t, marks, strokes, _ = _ink(arm, plan, response, clock, step)
+    deviation, shape, shift = _deviations(marks, strokes)
     starts, ends = plan.stage_starts, plan.stage_ends
     out = {}
     for stage, start, end in zip(plan.stages, starts, ends, strict=True):
         if stage.waypoint < 0 or plan.waypoints[stage.waypoint].role is not Role.PASS_THROUGH:
             continue
         during = (t >= start) & (t < end)
-        out[stage.name] = _accuracy(deviation[during], float(end - start))
+        out[stage.name] = _accuracy(deviation[during], float(end - start), shape[during],
+                                    shift)
     return out
 
 

@@ -23,6 +23,9 @@ from tenaci_opt.limits import JointLimits
 from tenaci_opt.plan import Verification
 from tenaci_opt.plan_io import save_plan
 from tenaci_opt.servo import ServoParams
+from tenaci_opt.servo.compensation import sag
+from tenaci_opt.servo.loads import joint_loads
+from tenaci_opt.servo.params import TICK
 
 from .conftest import REPO
 
@@ -52,6 +55,7 @@ def emulator_for(arm, plan, offset=None, in_process=False, **fields):
     """The emulated arm at the plan's start, in a process of its own so that its servos keep
     time on a loaded machine; `in_process` for the tests that reach into its servos' memory."""
     fields.setdefault("params", PARAMS)
+    fields.setdefault("arm", arm)  # gravity on the emulated joints, as on the real arm
     kind = BusEmulator if in_process else EmulatorProcess
     return kind(start_ticks=start_ticks(arm, plan, offset), **fields)
 
@@ -96,7 +100,7 @@ def whole_run(arm, plan, tmp_path_factory):
     save_plan(plan, folder / "plan.json")
     robot = folder / "robot.toml"
     robot.write_text((REPO / "robots" / "lab-default.toml").read_text().replace(
-        "position_gain = 25.0", f"position_gain = {PARAMS.position_gain}"))
+        "position_gain = 22.1", f"position_gain = {PARAMS.position_gain}"))
     emulate = subprocess.Popen([sys.executable, "-m", "tenaci_opt.cli", "emulate", "--at",
                                 str(folder / "plan.json"), "--robot", str(robot), "--record",
                                 str(folder / "wire.jsonl")], stdout=subprocess.PIPE, text=True)
@@ -337,10 +341,15 @@ def test_a_blocked_joint_is_held_where_it_stands(arm, short_plan, tmp_path):
         with pytest.raises(ExecutionFault, match="from where it should be"):
             run(arm, short_plan, emulator, tmp_path)
         servo = emulator.servos[12]
-        # no longer pushing towards the goal it could not reach (once the bus has carried the
-        # last write: the executor does not wait for a sync write)
-        assert eventually(lambda: abs(servo.value("goal_position")
-                                      - emulator.present_ticks(12)) <= 2)
+        # no longer pushing towards the goal it could not reach, only holding against
+        # gravity where it stands (once the bus has carried the last write: the executor
+        # does not wait for a sync write)
+        ticks = [emulator.present_ticks(i) for i in arm.servos.joint_ids]
+        standing = arm.servos.from_ticks(np.array(ticks))
+        holding = sag(joint_loads(arm, standing[None], [0.0], PARAMS), PARAMS)[0, 1]
+        assert holding > 0.01  # a sag of some ticks, which the hold takes up
+        assert eventually(lambda: abs(servo.value("goal_position") - emulator.present_ticks(12)
+                                      + holding / TICK) <= 2)
 
 
 def test_a_servo_faster_than_the_model_is_on_track(arm, plan, tmp_path):

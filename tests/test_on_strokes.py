@@ -11,7 +11,7 @@ from tenaci_opt.optimise.solve import OptimiserSettings
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners.optimised import OptimisedPlanner
 from tenaci_opt.robot_geometry import body_frames
-from tenaci_opt.tracking import _distance_to_polylines, _pen_tip_in_link5, _strokes
+from tenaci_opt.tracking import _distance_to_polylines, _strokes, pen_tip_in_link5
 
 from .conftest import REPO
 
@@ -50,7 +50,7 @@ def test_a_slow_drawing_puts_the_pen_on_its_strokes(arm):
     settings = replace(OptimiserSettings(), drawing_pace=0.2, pen_leg_tolerance=1e-5)
     plan = plan_task(REPO / "tasks" / "3-demo-day.toml", OptimisedPlanner(settings), arm).plan
     assert plan.verification.passed, plan.verification.summary
-    tip = _pen_tip_in_link5(arm, plan)
+    tip = pen_tip_in_link5(arm, plan)
     q = np.concatenate([s.q for s in plan.stages])
     tips = body_frames(arm, q, 0.0).frames["link5"] @ tip
     inked = tips[:, 2] <= 0.0005

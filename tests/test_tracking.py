@@ -9,6 +9,7 @@ from tenaci_opt.drawing_tradeoff import (
     TrackingBound,
     TrackingBoundError,
     baseline_point,
+    coursework_scale,
     fastest_within,
     optimised_point,
 )
@@ -25,8 +26,8 @@ from tenaci_opt.streaming import stream_plan
 from tenaci_opt.tracking import (
     INKS,
     _distance_to_polylines,
-    _pen_tip_in_link5,
     drawing_accuracy,
+    pen_tip_in_link5,
     stop_accuracy,
     stroke_accuracy,
 )
@@ -63,7 +64,7 @@ def line_deviation_mm(arm, plan) -> float:
                if plan.waypoints[s.waypoint].role is Role.PASS_THROUGH]  # corner to corner
     t = np.arange(plan.stage_starts[drawing[0]], plan.stage_ends[drawing[-1]], 0.001)
     q = PlanTrajectory.of(plan).state(t)[0]
-    tips = (body_frames(arm, q, 0.0).frames["link5"] @ _pen_tip_in_link5(arm, plan))[:, :2]
+    tips = (body_frames(arm, q, 0.0).frames["link5"] @ pen_tip_in_link5(arm, plan))[:, :2]
     off_arc = np.abs(np.linalg.norm(tips - [-0.175, 0.175], axis=1) - 0.025) > 1.5e-3
     distance = _distance_to_polylines(tips, [lines])
     return float(distance[off_arc & (distance < 1e-3)].max()) * 1000
@@ -95,7 +96,7 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
     plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
     assert plan.verification.passed, plan.verification.summary
     settings = OptimiserSettings()
-    tip_local = _pen_tip_in_link5(arm, plan)
+    tip_local = pen_tip_in_link5(arm, plan)
     lifts = [after for before, after in zip(plan.stages, plan.stages[1:], strict=False)
              if ends_stroke(plan.waypoints, before.waypoint)]
     pen_downs = sum(w.name.endswith("pen down") for w in plan.waypoints)
@@ -120,10 +121,15 @@ def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_hig
 
 
 def test_the_modelled_servos_draw_worse_than_the_plan_and_better_when_slower(planned, arm):
-    fast = baseline_point(DRAWING, arm, period=0.05, scale=1.0)
-    slow = baseline_point(DRAWING, arm, period=0.05, scale=27 / 7.1)
-    assert slow.task_time == pytest.approx(27.0)
-    assert slow.rms_mm < fast.rms_mm / 5 and slow.max_mm < fast.max_mm
+    fast, slow = (baseline_point(DRAWING, arm, period=0.05,
+                                 scale=coursework_scale(DRAWING, arm, 0.05, seconds))
+                  for seconds in (7.0, 27.0))  # as the coursework's bus took them
+    assert slow.task_time == pytest.approx(27.0, rel=0.01)
+    assert fast.task_time == pytest.approx(7.0, rel=0.05)  # set-points come in whole stages
+    assert slow.nominal.shape_rms_mm < fast.nominal.shape_rms_mm / 1.5
+    assert slow.nominal.shape_max_mm < fast.nominal.shape_max_mm / 2
+    # gravity sags the whole drawing by millimetres, fast or slow
+    assert min(fast.nominal.shift_mm, slow.nominal.shift_mm) > 2.0
     plan = planned(DRAWING, "baseline").plan  # the same set-points, followed exactly
     assert drawing_accuracy(arm, plan, ideal(plan)).rms_mm < fast.rms_mm / 10
 
@@ -183,12 +189,11 @@ def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm)
 
 
 def test_the_fastest_drawing_within_a_bound_keeps_it_slowing_only_what_it_must(arm):
-    bound = TrackingBound(0.4, 1.0)  # the demo-day pattern at full speed: about 0.46 / 1.2
-    best = fastest_within(DRAWING, arm, bound, rounds=3)
-    # the lines are drawn within it at full pace, the arc is not
-    assert bound.holds(best.rms_mm, best.max_mm)
+    bound = TrackingBound(0.4, 1.0)  # compensated, at full speed: about 0.67 / 1.6 of shape
+    best = fastest_within(DRAWING, arm, bound, rounds=3, compensate=True)
+    assert bound.holds(best.band) and best.compensated
     assert "strokes at" in best.setting  # single strokes slowed down, not the whole drawing
-    everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3)
+    everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3, compensate=True)
     assert best.task_time < everything_slow.task_time
 
 

@@ -6,7 +6,8 @@ reads instruction packets from the master end and answers as the servos would: p
 write, sync read and write, bulk read and write, reboot; with status packets that carry the
 error numbers and the hardware alert bit. Replies come after the servo's Return Delay Time and
 the bytes' time at the bus's baud rate, so timing is that of a real bus. Between packets the
-servos move by the servo model as real time passes.
+servos move by the servo model as real time passes; given the arm, gravity loads the joint
+servos at the pose they stand in, as it loads the real arm's.
 """
 
 from __future__ import annotations
@@ -21,7 +22,11 @@ import tty
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from ..arm import Arm
 from ..servo import ServoParams
+from ..servo.loads import joint_loads
 from ..servos import CENTER_TICK
 from .emulated_servo import EmulatedServo
 from .faults import Fault
@@ -40,6 +45,7 @@ PING, READ, WRITE, REBOOT = 0x01, 0x02, 0x03, 0x08
 SYNC_READ, SYNC_WRITE, BULK_READ, BULK_WRITE = 0x82, 0x83, 0x92, 0x93
 BITS_PER_BYTE = 10
 TICK_S = 0.002  # the emulator's idle wake-up: servos move on between packets
+LOAD_PERIOD_S = 0.01  # between updates of gravity's torques: they change with the pose only
 SWITCH_INTERVAL_S = 0.0002
 
 
@@ -69,11 +75,15 @@ class BusEmulator:
     start_ticks: dict[int, int] = field(default_factory=dict)
     keep_packets: bool = True
     record: str | Path | None = None  # a file to log every instruction packet to (JSON lines)
+    # the arm the joint servos move: with it, gravity loads them as it loads the real arm
+    arm: Arm | None = None
 
     def __post_init__(self):
         self.t0 = time.monotonic()
+        # the servos in id order are the joints in order, for parameters given per joint
         self.servos = {i: EmulatedServo(i, 0.0, self.start_ticks.get(i, CENTER_TICK),
-                                        self.params) for i in self.ids}
+                                        self.params.for_joint(k))
+                       for k, i in enumerate(self.ids)}
         self.received: list[Received] = []
         self.motion_start: float | None = None  # first Goal Position with torque on
         self._pending = sorted(self.faults, key=lambda f: f.at)
@@ -85,6 +95,7 @@ class BusEmulator:
         self._record = None
         self._outbox: list[bytes] = []
         self._outbox_delay = 0.0
+        self._loaded_at = -LOAD_PERIOD_S
         self.path = ""
 
     # -- lifecycle -----------------------------------------------------------------------
@@ -159,6 +170,21 @@ class BusEmulator:
                 self._inject(now)
                 for servo in self.servos.values():
                     servo.refresh(now)
+                # between packets only, so that working the loads out never delays a reply
+                if not ready and now - self._loaded_at >= LOAD_PERIOD_S:
+                    self._load(now)
+
+    def _load(self, now: float):
+        """Gravity on the joint servos, at the pose they stand in now."""
+        self._loaded_at = now
+        joints = self.arm.servos.joint_ids if self.arm is not None else ()
+        if not joints or any(i not in self.servos for i in joints):
+            return
+        ticks = [self.servos[i].value("present_position") for i in joints]
+        q = self.arm.servos.from_ticks(np.array(ticks))
+        torque = joint_loads(self.arm, q[None], [now], self.params)[0]
+        for i, load in zip(joints, torque, strict=True):
+            self.servos[i].dynamics.load = np.array([load])
 
     def _inject(self, now: float):
         if self.motion_start is None:

@@ -7,7 +7,11 @@ In its own process the emulator keeps its own time, as the servos on a real bus 
 
 from __future__ import annotations
 
-import multiprocessing
+import os
+import pickle
+import select
+import subprocess
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,15 +26,23 @@ class EmulatorProcessError(TenaciError):
     """The emulator's process did not start or stopped answering."""
 
 
-def _serve(connection, fields: dict[str, Any]):
+def _serve(requests, replies):
+    """The child's side: the emulator's fields, then (method, args) requests, each answered
+    with a pickled reply, until "stop"."""
+    fields: dict[str, Any] = pickle.load(requests)
     with BusEmulator(**fields) as emulator:
-        connection.send(emulator.path)
+        _send(replies, emulator.path)
         while True:
-            method, args = connection.recv()
+            method, args = pickle.load(requests)
             if method == "stop":
                 break
-            connection.send(getattr(_Queries, method)(emulator, *args))
-    connection.send(None)
+            _send(replies, getattr(_Queries, method)(emulator, *args))
+    _send(replies, None)
+
+
+def _send(stream, value):
+    pickle.dump(value, stream)
+    stream.flush()
 
 
 class _Queries:
@@ -74,16 +86,14 @@ class EmulatorProcess:
     def __init__(self, **fields):
         self.fields = fields
         self.path = ""
-        self._process = None
-        self._connection = None
+        self._process: subprocess.Popen | None = None
 
     def start(self) -> EmulatorProcess:
-        context = multiprocessing.get_context("spawn")
-        self._connection, child = context.Pipe()
-        self._process = context.Process(target=_serve, args=(child, self.fields),
-                                        name="bus-emulator", daemon=True)
-        self._process.start()
-        child.close()
+        # its own interpreter, started afresh: nothing of the client's main module runs there
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "tenaci_opt.bus.emulator_process"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        _send(self._process.stdin, self.fields)
         self.path = self._receive(START_TIMEOUT_S, "start")
         return self
 
@@ -91,14 +101,17 @@ class EmulatorProcess:
         if self._process is None:
             return
         try:
-            if self._process.is_alive():
-                self._connection.send(("stop", ()))
+            if self._process.poll() is None:
+                _send(self._process.stdin, ("stop", ()))
                 self._receive(REPLY_TIMEOUT_S, "stop")
         finally:
-            self._process.join(timeout=REPLY_TIMEOUT_S)
-            if self._process.is_alive():
+            try:
+                self._process.wait(timeout=REPLY_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
                 self._process.kill()
-            self._connection.close()
+                self._process.wait()
+            for stream in (self._process.stdin, self._process.stdout):
+                stream.close()
             self._process = None
 
     def __enter__(self) -> EmulatorProcess:
@@ -132,17 +145,23 @@ class EmulatorProcess:
         if self._process is None:
             raise EmulatorProcessError(f"the emulator's process is not running (asked for "
                                        f"{method})")
-        self._connection.send((method, args))
+        _send(self._process.stdin, (method, args))
         return self._receive(REPLY_TIMEOUT_S, method)
 
     def _receive(self, timeout: float, what: str):
-        if not self._connection.poll(timeout):
-            code = self._process.exitcode
+        ready, _, _ = select.select([self._process.stdout], [], [], timeout)
+        if not ready:
             raise EmulatorProcessError(
-                f"the emulator's process did not answer '{what}' within {timeout:.0f} s"
-                + ("" if code is None else f" (it exited with code {code})"))
+                f"the emulator's process did not answer '{what}' within {timeout:.0f} s")
         try:
-            return self._connection.recv()
+            return pickle.load(self._process.stdout)
         except EOFError:
             raise EmulatorProcessError(f"the emulator's process ended during '{what}' (exit "
-                                       f"code {self._process.exitcode})") from None
+                                       f"code {self._process.wait()})") from None
+
+
+if __name__ == "__main__":
+    # the replies go on a copy of stdout; anything printed goes to stderr instead
+    channel = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    sys.stdout = sys.stderr
+    _serve(sys.stdin.buffer, channel)

@@ -28,6 +28,8 @@ import numpy as np
 from ..arm import Arm
 from ..plan import Plan
 from ..servo import ServoParams
+from ..servo.compensation import compensated, sag
+from ..servo.loads import joint_loads, plan_loads
 from ..servos import CENTER_TICK
 from ..streaming import StreamedPlan, StreamSettings, approach_stream, braking_stream, stream_plan
 from .bring_up import check_servos, configure_servos
@@ -49,14 +51,20 @@ from .summary import RunSummary
 
 @dataclass
 class _Segment:
-    """One streamed phase: its goals, and the gripper commands by cycle index."""
+    """One streamed phase: its goals (where the joints are meant to be), the goals written
+    for them (compensated, or the same), and the gripper commands by cycle index."""
 
     name: str
     stream: StreamedPlan
     gripper: dict[int, float] = field(default_factory=dict)  # cycle -> opening (m)
+    written: np.ndarray | None = None
+
+    def goal_written(self, k: int) -> np.ndarray:
+        return self.stream.command.goals[k] if self.written is None else self.written[k]
 
 
 EXPECTED_MARGIN_S = 0.1  # goals kept beyond the lead time, for reads that come late
+COMPENSATION_RAMP_S = 0.3  # the compensation eased in from the rest at the start
 
 
 class _Stop(Exception):
@@ -137,7 +145,7 @@ class Executor:
         for command in streamed.gripper:
             k = int(np.searchsorted(streamed.command.t, command.t - 1e-9))
             gripper_at[min(k, len(streamed.command.t) - 1)] = command.opening
-        segments.append(_Segment("plan", streamed, gripper_at))
+        segments.append(_Segment("plan", streamed, gripper_at, self._compensated(plan, streamed)))
 
         self._gripper_goal = None
         self.log = RunLogWriter(self.log_path)
@@ -192,6 +200,18 @@ class Executor:
             raise ExecutionFault(fault.kind, f"{fault.message}; the arm was stopped and holds "
                                              f"position (torque on); log: {self.log_path}")
         return summary
+
+    def _compensated(self, plan: Plan, streamed: StreamedPlan) -> np.ndarray | None:
+        """The plan's goals moved against the modelled sag and backlash (`servo.compensation`),
+        eased in over the first `COMPENSATION_RAMP_S` from the start, where the arm rests."""
+        if not self.settings.compensate:
+            return None
+        command = streamed.command
+        loads = plan_loads(self.arm, plan, streamed.stream_time, self.params)
+        moved = compensated(command, loads.at(command.t + streamed.arrival_lag), self.params)
+        share = np.clip((command.t - command.t[0]) / COMPENSATION_RAMP_S, 0.0, 1.0)
+        ease = share * share * (3 - 2 * share)
+        return command.goals + (moved.goals - command.goals) * ease[:, None]
 
     # -- setup ---------------------------------------------------------------------------
 
@@ -320,14 +340,17 @@ class Executor:
                 # goals stay continuous (catching up would write a burst the servos cannot
                 # follow); the lateness still counts in the jitter.
                 base += written - scheduled
-            self._write_goals(goals[k])
+            goal = segment.goal_written(k)
+            self._write_goals(goal)
             write_s = time.monotonic() - written
             self._stats["cycles"] += 1
             self._remember(written - self.t0, goals[k])
-            self._last = (goals[k], stream.velocity[k], stream.acceleration[k])
+            self._last = (goal, stream.velocity[k], stream.acceleration[k])
             record = {"k": self._stats["cycles"], "phase": segment.name,
-                      "t": round(written - self.t0, 6), "goal": goals[k].round(6).tolist(),
+                      "t": round(written - self.t0, 6), "goal": goal.round(6).tolist(),
                       "written": not s.dry_run, "write_ms": round(write_s * 1000, 3)}
+            if segment.written is not None:
+                record["meant"] = goals[k].round(6).tolist()
             try:
                 paused = checks and self._checks(segment, k, record, sent)
                 if not checks and observe:
@@ -462,10 +485,18 @@ class Executor:
 
     def _hold_at(self, state: BusState):
         """The goals set to where the joints stand: a joint stopped short of its goal (held
-        by something) no longer pushes towards it."""
+        by something) no longer pushes towards it. Compensating, each goal is moved against
+        the sag where the joint stands, or a joint under gravity would droop on."""
         ticks = dict(zip(self.joint_ids, self.arm.servos.to_ticks(self._last[0]).tolist(),
                          strict=True))
         ticks.update(zip(state.ids, state.ticks.tolist(), strict=True))
+        standing = self.arm.servos.from_ticks(np.array([ticks[i] for i in self.joint_ids]))
+        if self.settings.compensate:
+            loads = joint_loads(self.arm, standing[None], [0.0], self.params)
+            moved = standing - sag(loads, self.params)[0]
+            standing = np.where([i in state.ids for i in self.joint_ids], moved, standing)
+        ticks.update(zip(self.joint_ids, self.arm.servos.to_ticks(standing).tolist(),
+                         strict=True))
         written = time.monotonic()
         try:
             self.bus.sync_write("goal_position", ticks)

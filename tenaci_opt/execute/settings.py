@@ -26,6 +26,7 @@ class ExecutorSettings:
     gripper_timeout: float = 3.0  # s the gripper may take to finish
     gripper_tolerance: int = 20  # ticks from its goal that count as there
     settle_timeout: float = 1.0  # s to wait for the joints to stop at the end
+    compensate: bool = True  # goals moved against the modelled sag and backlash
     allow_unverified: bool = False
     allow_other_robot: bool = False
     progress: bool = False

@@ -1,6 +1,7 @@
 """Fitting the servo model to what the arm did: a log of the goals written (times, positions,
 profile registers) and of the present positions read back, by least squares (scipy) on the
-loop gain, the motor's time constant and the latency."""
+loop gain, the motor's time constant, the latency and the gears' backlash (one value for
+every joint), and under gravity the stall torque."""
 
 from __future__ import annotations
 
@@ -9,14 +10,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import least_squares
 
+from ..arm import Arm
 from ..errors import InvalidInputError
 from ..validation import finite_array, require_increasing
+from .loads import LoadTimeline, joint_loads
 from .model import CommandStream, simulate
 from .params import ServoParams
 
-FITTED = ("position_gain", "velocity_time_constant", "latency")
+FITTED = ("position_gain", "velocity_time_constant", "latency", "backlash")
+UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets the sag
 _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3),
-           "latency": (0.0, 0.05)}
+           "latency": (0.0, 0.05), "backlash": (0.0, 0.03), "stall_torque": (0.5, 20.0)}
 
 
 @dataclass(frozen=True)
@@ -50,28 +54,38 @@ class CalibrationFit:
     rms_rad: float  # residual of present positions, after the fit
     rms_rad_before: float  # with the starting parameters
     iterations: int
+    fitted: tuple[str, ...] = FITTED  # the parameters it fitted
 
 
-def _residuals(log: ServoLog, params: ServoParams) -> np.ndarray:
+def _residuals(log: ServoLog, params: ServoParams, loads: LoadTimeline | None) -> np.ndarray:
     settle = max(0.0, float(log.measured_t[-1] - log.command.t[-1])) + 0.01
-    response = simulate(log.command, params, q0=log.measured[0], settle=settle)
+    # the encoder's ticks are in the readings already; modelled again, they would make the
+    # residuals a staircase in the parameters, with no slope to follow
+    response = simulate(log.command, replace(params, quantise=0), q0=log.measured[0],
+                        settle=settle, loads=loads)
     return (response.at(log.measured_t) - log.measured).ravel()
 
 
-def fit_servo_model(log: ServoLog, start: ServoParams | None = None) -> CalibrationFit:
-    """The parameters in `FITTED` that best explain the log (the rest kept from `start`)."""
+def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
+                    arm: Arm | None = None) -> CalibrationFit:
+    """The parameters in `FITTED` that best explain the log (the rest kept from `start`).
+    Given the arm, gravity loads the joints at the poses read, and the stall torque, which
+    sets how far they sag, is fitted as well."""
     start = start or ServoParams()
-    x0 = np.array([getattr(start, name) for name in FITTED], float)
-    lower = np.array([_BOUNDS[n][0] for n in FITTED])
-    upper = np.array([_BOUNDS[n][1] for n in FITTED])
+    names = FITTED + (UNDER_GRAVITY if arm is not None else ())
+    loads = None if arm is None else LoadTimeline(
+        log.measured_t, joint_loads(arm, log.measured, log.measured_t, start))
+    x0 = np.array([start.mean(name) for name in names], float)
+    lower = np.array([_BOUNDS[n][0] for n in names])
+    upper = np.array([_BOUNDS[n][1] for n in names])
     x0 = np.clip(x0, lower, upper)
 
     def params_of(x):
-        return replace(start, **{name: float(v) for name, v in zip(FITTED, x, strict=True)})
+        return replace(start, **{name: float(v) for name, v in zip(names, x, strict=True)})
 
-    before = _residuals(log, params_of(x0))
-    result = least_squares(lambda x: _residuals(log, params_of(x)), x0,
+    before = _residuals(log, params_of(x0), loads)
+    result = least_squares(lambda x: _residuals(log, params_of(x), loads), x0,
                            bounds=(lower, upper), x_scale=np.maximum(np.abs(x0), 1e-3),
                            diff_step=1e-3, max_nfev=60)
     return CalibrationFit(params_of(result.x), float(np.sqrt(np.mean(result.fun**2))),
-                          float(np.sqrt(np.mean(before**2))), int(result.nfev))
+                          float(np.sqrt(np.mean(before**2))), int(result.nfev), names)

@@ -8,14 +8,19 @@ velocity follows with a time constant, within its speed and acceleration (torque
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InvalidInputError
 from ..validation import finite_array, require_increasing
-from .params import ServoParams
+from .params import TICK, ServoParams
 from .profile import Profile, ProfileRegisters
+
+# N m: a joint loaded less than this floats inside its gears' play (the gearbox's friction,
+# assumed)
+LASH_TORQUE = 0.02
 
 
 @dataclass(frozen=True)
@@ -26,6 +31,9 @@ class CommandStream:
     t: np.ndarray
     goals: np.ndarray
     registers: ProfileRegisters
+    # s after t at which each joint's goal leaves the host, when the joints are written one
+    # write at a time (as the coursework did); None: all in one SyncWrite at t
+    joint_offsets: np.ndarray | None = None
 
     def __post_init__(self):
         t = finite_array(self.t, "command times")
@@ -37,6 +45,12 @@ class CommandStream:
         require_increasing(t, "command times")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "goals", goals)
+        if self.joint_offsets is not None:
+            offsets = finite_array(self.joint_offsets, "command joint offsets")
+            if offsets.shape != (goals.shape[1],) or np.any(offsets < 0):
+                raise InvalidInputError(f"joint offsets must be {goals.shape[1]} times >= 0 "
+                                        f"s, got {offsets.tolist()}")
+            object.__setattr__(self, "joint_offsets", offsets)
 
     @property
     def period(self) -> float:
@@ -66,19 +80,33 @@ class ServoDynamics:
 
     A goal re-plans the profile at its arrival time (`retarget`); `advance(t)` integrates in
     fixed steps up to t. `hold` (torque off, or a stalled joint) stops the motor where it is.
+    The motor turns the joint through the gears' backlash: a joint under a load rests against
+    the load's side of the play, an unloaded one stays where it is inside it. `x` is the joint,
+    as the encoder on the output shaft sees it; `load` the torque on it (N m).
     """
 
     def __init__(self, t0: float, q0, registers: ProfileRegisters,
-                 params: ServoParams | None = None):
+                 params: ServoParams | None = None, load=None):
         self.params = params or ServoParams()
         self.t = float(t0)
         self.x = np.array(q0, float)
+        n = self.x.size
+        p = self.params
         self.v = np.zeros_like(self.x)
         self.profile = Profile.at_rest(self.t, self.x, registers)
         self.held = np.zeros(self.x.shape, bool)
+        self.load = np.zeros(n) if load is None else np.array(load, float)
+        share = p.voltage_share
+        self._gain = p.joint_values("position_gain", n)
+        self._speed = p.joint_values("max_velocity", n) * share
+        self._stall = p.joint_values("stall_torque", n) * share
+        self._tau = p.joint_values("velocity_time_constant", n)
+        self._dv = p.joint_values("max_acceleration", n) * p.step
+        self._play = p.joint_values("backlash", n) / 2
+        self.motor = self.x - self._lash_side() * self._play
 
-    def retarget(self, t: float, goal, registers: ProfileRegisters):
-        self.profile = self.profile.retarget(t, np.asarray(goal, float), registers)
+    def retarget(self, t: float, goal, registers: ProfileRegisters, joints=None):
+        self.profile = self.profile.retarget(t, np.asarray(goal, float), registers, joints)
 
     def hold(self, joints, held: bool = True):
         """Stop (or release) the motor of these joints; a held joint keeps its position."""
@@ -89,19 +117,60 @@ class ServoDynamics:
     def reference(self) -> np.ndarray:
         return self.profile.state(self.t)[0]
 
+    def sensed(self) -> np.ndarray:
+        """The joint as the servo reads it: in whole encoder ticks, unless not quantised."""
+        return np.round(self.x / TICK) * TICK if self.params.quantise else self.x
+
+    def _lash_side(self) -> np.ndarray:
+        return np.sign(self.load) * (np.abs(self.load) > LASH_TORQUE)
+
     def step(self) -> np.ndarray:
-        """One integration step; returns the profile's output at the new time's start."""
-        p = self.params
+        """One integration step; returns the profile's output at the new time's start.
+
+        The loop's duty (gain x error / no-load speed, within 100 %) sets the motor's speed
+        on its torque-speed line, which the load shifts by speed x load / stall torque."""
         reference, _ = self.profile.state(self.t)
-        command = np.clip(p.position_gain * (reference - self.x), -p.max_velocity,
-                          p.max_velocity)
-        dv_max = p.max_acceleration * p.step
-        self.v = self.v + np.clip((command - self.v) * (p.step / p.velocity_time_constant),
-                                  -dv_max, dv_max)
-        self.v[self.held] = 0.0
-        self.x = self.x + self.v * p.step
-        self.t += p.step
+        if self.x.size == 1:
+            self._step_one(float(reference[0]))
+        else:
+            self._step_all(reference)
+        self.t += self.params.step
         return reference
+
+    def _step_all(self, reference: np.ndarray):
+        p = self.params
+        drive = np.clip(self._gain * (reference - self.sensed()), -self._speed, self._speed)
+        command = np.clip(drive + self._speed * self.load / self._stall, -self._speed,
+                          self._speed)
+        self.v = self.v + np.clip((command - self.v) * (p.step / self._tau), -self._dv,
+                                  self._dv)
+        self.v[self.held] = 0.0
+        self.motor = self.motor + self.v * p.step
+        side = self._lash_side()
+        loose = np.clip(self.x, self.motor - self._play, self.motor + self._play)
+        moved = np.where(side != 0, self.motor + side * self._play, loose)
+        # a held joint stays: its gears settle behind it instead
+        self.motor = np.where(self.held, self.x - side * self._play, self.motor)
+        self.x = np.where(self.held, self.x, moved)
+
+    def _step_one(self, reference: float):
+        """The same for one joint (a servo of the emulator) in floats: a few microseconds,
+        where the arrays' overhead takes tens."""
+        p = self.params
+        speed, play, dv = float(self._speed[0]), float(self._play[0]), float(self._dv[0])
+        x, v, motor, load = float(self.x[0]), float(self.v[0]), float(self.motor[0]), \
+            float(self.load[0])
+        sensed = round(x / TICK) * TICK if p.quantise else x
+        drive = min(max(float(self._gain[0]) * (reference - sensed), -speed), speed)
+        command = min(max(drive + speed * load / float(self._stall[0]), -speed), speed)
+        v += min(max((command - v) * (p.step / float(self._tau[0])), -dv), dv)
+        side = math.copysign(1.0, load) if abs(load) > LASH_TORQUE else 0.0
+        if self.held[0]:  # a held joint stays: its gears settle behind it instead
+            v, motor = 0.0, x - side * play
+        else:
+            motor += v * p.step
+            x = motor + side * play if side else min(max(x, motor - play), motor + play)
+        self.x[0], self.v[0], self.motor[0] = x, v, motor
 
     def advance(self, t: float):
         """Integrate up to time t (to the last whole step before it)."""
@@ -109,28 +178,50 @@ class ServoDynamics:
             self.step()
 
 
+def _arrivals(stream: CommandStream, params: ServoParams):
+    """(time, goal row, joints mask or None) of every goal's arrival, in time order."""
+    n_joints = stream.goals.shape[1]
+    if stream.joint_offsets is None:
+        return [(t, k, None) for k, t in enumerate(stream.t + params.bus_delay(n_joints))]
+    events = []
+    for j, offset in enumerate(stream.joint_offsets):
+        mask = np.arange(n_joints) == j
+        events += [(t, k, mask) for k, t in enumerate(stream.t + offset + params.write_delay())]
+    return sorted(events, key=lambda e: (e[0], e[1]))
+
+
 def simulate(stream: CommandStream, params: ServoParams | None = None, q0=None,
-             settle: float = 0.3) -> ServoResponse:
+             settle: float = 0.3, loads=None) -> ServoResponse:
     """The joints' response to `stream`, from rest at q0 (default: the first goal), until
-    `settle` s after the last goal was written."""
+    `settle` s after the last goal was written, under `loads` (a `loads.LoadTimeline`; none
+    by default)."""
     params = params or ServoParams()
     n_joints = stream.goals.shape[1]
     x0 = np.array(stream.goals[0] if q0 is None else q0, float)
     if x0.shape != (n_joints,):
         raise InvalidInputError(f"q0 must have {n_joints} joints, got shape {x0.shape}")
+    goals = np.round(stream.goals / TICK) * TICK if params.quantise else stream.goals
     dt = params.step
-    arrivals = stream.t + params.bus_delay(n_joints)
+    arrivals = _arrivals(stream, params)
     times = np.arange(stream.t[0], stream.t[-1] + settle + dt / 2, dt)
-    dynamics = ServoDynamics(times[0], x0, stream.registers, params)
+    load = None if loads is None else loads.at(times)
+    if load is not None and load.shape[1] != n_joints:
+        raise InvalidInputError(f"the loads are for {load.shape[1]} joints, the stream has "
+                                f"{n_joints}")
+    dynamics = ServoDynamics(times[0], x0, stream.registers, params,
+                             None if load is None else load[0])
     q_out = np.empty((times.size, n_joints))
     v_out = np.empty_like(q_out)
     ref_out = np.empty_like(q_out)
-    next_goal = 0
+    next_event = 0
     for i, t in enumerate(times):
-        while next_goal < arrivals.size and arrivals[next_goal] <= t + 1e-12:
+        while next_event < len(arrivals) and arrivals[next_event][0] <= t + 1e-12:
+            at, k, joints = arrivals[next_event]
             # from the goal's own arrival time, so the response moves smoothly with the delay
-            dynamics.retarget(arrivals[next_goal], stream.goals[next_goal], stream.registers)
-            next_goal += 1
+            dynamics.retarget(at, goals[k], stream.registers, joints)
+            next_event += 1
+        if load is not None:
+            dynamics.load = load[i]
         dynamics.t = t  # the fixed grid, free of accumulated rounding
         ref_out[i] = dynamics.step()
         q_out[i], v_out[i] = dynamics.x, dynamics.v

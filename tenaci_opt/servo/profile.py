@@ -69,7 +69,7 @@ class ProfileRegisters:
 class Profile:
     """One profile in progress: from (x0, v0) at t0 to rest at `goal` at t0 + span."""
 
-    t0: float
+    t0: float | np.ndarray  # (n,) when joints started their profiles at times of their own
     x0: np.ndarray  # (n,)
     v0: np.ndarray
     goal: np.ndarray
@@ -79,7 +79,7 @@ class Profile:
 
     @classmethod
     def start(cls, t0: float, x0, v0, goal, registers: ProfileRegisters) -> Profile:
-        x0, v0, goal = (np.asarray(a, float) for a in (x0, v0, goal))
+        x0, v0, goal = (np.array(a, float) for a in (x0, v0, goal))  # its own copies
         span, ta = registers.span, registers.acceleration_time
         if span == 0:
             return cls(t0, x0, np.zeros_like(v0), goal, 0.0, 0.0, np.zeros_like(v0))
@@ -93,6 +93,8 @@ class Profile:
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity) of the profile at time t (n,)."""
+        if np.ndim(self.t0):
+            return self._state_each(t)
         tau = t - self.t0
         T, ta, v0, vc = self.span, self.ta, self.v0, self.cruise
         if tau >= T:
@@ -107,7 +109,34 @@ class Profile:
         remaining = T - tau
         return self.goal - vc * remaining**2 / (2 * ta), vc * remaining / ta
 
-    def retarget(self, t: float, goal, registers: ProfileRegisters) -> Profile:
-        """The profile after a new goal arrives at t (velocity override)."""
+    def _state_each(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The same, for joints whose profiles started at times of their own (t0 (n,))."""
+        tau = t - self.t0
+        T, ta, x0, v0, vc = self.span, self.ta, self.x0, self.v0, self.cruise
+        done = tau >= T
+        if ta == 0:
+            x, v = x0 + vc * tau, vc.copy()
+        else:
+            remaining = T - tau
+            accelerating, cruising = tau < ta, tau < T - ta
+            x = np.where(accelerating, x0 + v0 * tau + (vc - v0) * tau**2 / (2 * ta),
+                         np.where(cruising, x0 + (v0 + vc) * ta / 2 + vc * (tau - ta),
+                                  self.goal - vc * remaining**2 / (2 * ta)))
+            v = np.where(accelerating, v0 + (vc - v0) * tau / ta,
+                         np.where(cruising, vc, vc * remaining / ta))
+        return np.where(done, self.goal, x), np.where(done, 0.0, v)
+
+    def retarget(self, t: float, goal, registers: ProfileRegisters,
+                 joints: np.ndarray | None = None) -> Profile:
+        """The profile after a new goal arrives at t (velocity override); with `joints` (a
+        mask), only those joints' goals arrived, and the others go on as they were."""
         x, v = self.state(t)
-        return Profile.start(t, x, v, goal, registers)
+        new = Profile.start(t, x, v, goal, registers)
+        if joints is None:
+            return new
+        if new.span != self.span or new.ta != self.ta:
+            raise InvalidInputError("goals to some joints only must keep the profile registers")
+        t0 = np.where(joints, t, np.broadcast_to(self.t0, x.shape))
+        return Profile(t0, *(np.where(joints, a, b) for a, b in (
+            (new.x0, self.x0), (new.v0, self.v0), (new.goal, self.goal))),
+            self.span, self.ta, np.where(joints, new.cruise, self.cruise))
