@@ -31,6 +31,8 @@ from .conftest import REPO
 
 TASK_2A = REPO / "tasks" / "2a-demo-day.toml"
 PARAMS = ServoParams(position_gain=40.0)  # the emulated servos: not the executor's default
+# the whole run's emulated servos differ from PARAMS too, as a real arm from its model
+EMULATED_STALL, EMULATED_BACKLASH = 3.3, 0.007
 
 
 @pytest.fixture(scope="module")
@@ -99,8 +101,10 @@ def whole_run(arm, plan, tmp_path_factory):
     folder = tmp_path_factory.mktemp("whole")
     save_plan(plan, folder / "plan.json")
     robot = folder / "robot.toml"
-    robot.write_text((REPO / "robots" / "lab-default.toml").read_text().replace(
-        "position_gain = 22.1", f"position_gain = {PARAMS.position_gain}"))
+    robot.write_text((REPO / "robots" / "lab-default.toml").read_text()
+                     .replace("position_gain = 22.1", f"position_gain = {PARAMS.position_gain}")
+                     .replace("stall_torque = 4.1", f"stall_torque = {EMULATED_STALL}")
+                     .replace("backlash = 0.0044", f"backlash = {EMULATED_BACKLASH}"))
     emulate = subprocess.Popen([sys.executable, "-m", "tenaci_opt.cli", "emulate", "--at",
                                 str(folder / "plan.json"), "--robot", str(robot), "--record",
                                 str(folder / "wire.jsonl")], stdout=subprocess.PIPE, text=True)
@@ -154,14 +158,16 @@ def test_the_log_holds_every_cycle(whole_run):
     assert np.all(np.diff(times) > 0)
 
 
-def test_calibration_recovers_the_emulated_servos(whole_run):
+def test_calibration_recovers_the_emulated_servos(whole_run, arm):
     from tenaci_opt.servo.calibrate import fit_servo_model
 
     summary, *_ = whole_run
     log = load_run_log(summary.log_path).servo_log()
-    fit = fit_servo_model(log, ServoParams())  # starts from the default gain, 25
+    fit = fit_servo_model(log, ServoParams(), arm)  # from the defaults: 22.1, 4.1 N m, 0.0044
     assert fit.rms_rad < fit.rms_rad_before
     assert fit.params.position_gain == pytest.approx(PARAMS.position_gain, rel=0.15)
+    assert fit.params.stall_torque == pytest.approx(EMULATED_STALL, rel=0.15)  # the sag
+    assert fit.params.backlash == pytest.approx(EMULATED_BACKLASH, abs=0.002)
 
 
 def test_an_unverified_plan_is_refused_before_the_port_opens(arm, short_plan, tmp_path):
