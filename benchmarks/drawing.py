@@ -24,6 +24,7 @@ from tenaci_opt import Arm
 from tenaci_opt.coursework_stream import coursework_stream
 from tenaci_opt.drawing_tradeoff import (
     VISIBLE,
+    TrackingBound,
     TrackingBoundError,
     baseline_point,
     coursework_scale,
@@ -103,25 +104,34 @@ def main() -> None:
           f"the band's worst case" if np.isfinite(needs) else
           f"  the reference never draws within {VISIBLE.max_mm} mm in the band's worst case "
           f"up to {SWEEP[-1]:.0f} s")
+    # the visible bound, and the 27 s drawing's own worst case (which the reference reaches)
+    bounds = [("the visible bound", VISIBLE, needs),
+              ("the 27 s drawing's worst case",
+               TrackingBound(fine.worst("shape_rms_mm"), fine.worst("shape_max_mm")),
+               fine.task_time)]
     print()
     print(header())
     series = {"reference (coursework stream)": sweep}
     for compensate in (False, True):
+        how = ", compensated" if compensate else ""
         paced = [optimised_point(TASK, arm, pace, band, compensate=compensate)
                  for pace in PACES]
         for point in paced:
             print(row(point))
-        series[f"optimised{', compensated' if compensate else ''}"] = paced
-        try:
-            best = fastest_within(TASK, arm, VISIBLE, band, compensate=compensate)
-        except TrackingBoundError as exc:
-            print(f"  within the visible bound{' (compensated)' if compensate else ''}: {exc}")
-            continue
-        print(row(best))
-        ratio = best.task_time / needs
-        print(f"  fastest within {VISIBLE.max_mm} mm in the band's worst case"
-              f"{', compensated' if compensate else ''}: {best.task_time:.2f} s; / the "
-              f"reference's {needs:.1f} s: {ratio:.3f} (goal <= 1/3)")
+        series[f"optimised{how}"] = paced
+        for name, bound, reference_time in bounds:
+            try:
+                best = fastest_within(TASK, arm, bound, band, compensate=compensate)
+            except TrackingBoundError as exc:
+                print(f"  within {name}{how}: {exc}")
+                continue
+            print(row(best))
+            ratio = (f"{best.task_time / reference_time:.3f} of the reference's "
+                     f"{reference_time:.1f} s (goal <= 1/3)" if np.isfinite(reference_time)
+                     else "the reference never gets there")
+            print(f"  fastest within {name} (shape rms {bound.rms_mm:.2f}, max "
+                  f"{bound.max_mm:.2f} mm in the band's worst case){how}: "
+                  f"{best.task_time:.2f} s; {ratio}")
     print()
     saved = plot_tradeoff(series, args.out, reference_time=27.0, measure="shape_max_mm")
     print(f"plot: {saved}")

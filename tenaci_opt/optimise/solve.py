@@ -43,6 +43,9 @@ FOLD_SPAN = 0.2  # rad of shoulder motion beyond the seed's that the elbow's bou
 USUAL_TOLERANCE_XY = 0.0005  # m a vertical leg or a stroke may stray, unless asked otherwise
 
 
+VELOCITY_SHARE = 0.9  # of the Arm's velocity bound that plans use: the servos' headroom
+
+
 @dataclass(frozen=True)
 class OptimiserSettings:
     margin: float = 0.005  # clearance FCL must find, m
@@ -97,9 +100,10 @@ class OptimiserSettings:
     # Kept in hand below the Arm's acceleration bound: the verification's cubic-spline
     # resample of jerk-limited set-points reads up to ~2% high (measured).
     acceleration_headroom: float = 0.97
-    # The same resample reads a velocity that peaks at the bound up to ~1e-5 of it high
-    # (measured: 4.80005 rad/s on 3-star-and-circle's last lift, velocity-bound on joint 4).
-    velocity_headroom: float = 0.999
+    # A tenth of the velocity bound is left to the servos: a slow unit on a low supply, under
+    # load, tops out near 4 rad/s, and at the full bound it falls behind (benchmarks/RESULTS.md,
+    # "Velocity headroom"). The resample also reads a peak up to ~1e-5 of it high.
+    velocity_headroom: float = VELOCITY_SHARE * 0.999
     # And below the jerk bound: the resample's acceleration rings with the jerk's switches
     # (3-enjoy's peak: 0.984 of the bound at 0.95, 0.998 at 0.99; measured).
     jerk_headroom: float = 0.95
@@ -108,7 +112,7 @@ class OptimiserSettings:
     # velocity, acceleration and jerk bounds as the verification measures them (`squeeze`).
     # The jerk keeps 1%: ruckig, streaming the plan, meets each cycle's state exactly only
     # with some to spare (with none, on 2a-demo-day it lost the plan by up to 0.96 rad).
-    squeeze_shares: tuple[float, float, float] = (0.999, 0.999, 0.99)
+    squeeze_shares: tuple[float, float, float] = (VELOCITY_SHARE * 0.999, 0.999, 0.99)
     # motions solved at once, each in a thread of its own: CasADi lets go of Python while a
     # solver runs, so two threads on two cores take the stack task's solves 1.7x as fast
     # (measured: 8 motions of 2b-demo-day, 0.80 s one after the other, 0.47 s two at a time)
