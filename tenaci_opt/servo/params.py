@@ -12,7 +12,8 @@ The model (docs/servo-model.md derives it):
 - the load on the joint: gravity on joints 2-4 and the pen's drag on the paper (`loads`).
 
 Goals reach the servos after the bus delay: the packet's bytes at the baud rate plus the
-host's latency. Five parameters may differ per joint (`PER_JOINT`): give a list of four.
+host's latency. Six parameters may differ per joint (`PER_JOINT`): give a list of four. The
+ranges in the comments are what `band.RANGES` samples.
 """
 
 from __future__ import annotations
@@ -48,30 +49,34 @@ PER_JOINT = ("position_gain", "velocity_time_constant", "max_velocity", "max_acc
 
 @dataclass(frozen=True)
 class ServoParams:
-    # 1/s. The loop's velocity gain: P = 800 at 4.8 rad/s no-load (`loop_gain`), 22 1/s.
+    # 1/s. The loop's velocity gain: P = 800 at 4.8 rad/s no-load (`loop_gain`), 22 1/s;
+    # 18.3-23.9 from the no-load speeds' and supplies' ranges.
     position_gain: float | tuple[float, ...] = round(loop_gain(), 2)
-    # s. Motor and gearbox velocity response; a few tens of ms for a loaded joint (assumed).
+    # s. Motor and gearbox velocity response; a few tens of ms for a loaded joint (assumed:
+    # 0.01-0.04).
     velocity_time_constant: float | tuple[float, ...] = 0.02
-    # rad/s. No-load speed at 12 V: 46 rpm (XM430-W350 datasheet), 4.8 rad/s.
+    # rad/s. No-load speed at 12 V: 46 rpm (XM430-W350 datasheet), 4.8 rad/s; units differ by
+    # about a tenth: 4.3-5.2.
     max_velocity: float | tuple[float, ...] = 4.8
     # rad/s^2. Stall torque against the arm's inertia about the shoulder (0.02 to 0.05 kg m^2
-    # with a cube): of the order of 80 rad/s^2 (assumed).
+    # with a cube): of the order of 80 rad/s^2 (assumed: 50-120).
     max_acceleration: float | tuple[float, ...] = 80.0
-    # N m at 12 V: 4.1 (XM430-W350 datasheet; 3.8 at 11.1 V).
+    # N m at 12 V: 4.1 (XM430-W350 datasheet; 3.8 at 11.1 V); units within a tenth: 3.7-4.5.
     stall_torque: float | tuple[float, ...] = 4.1
-    # rad. Gear backlash: about 0.25 degrees for X-series gears (ROBOTIS).
+    # rad. Gear backlash: about 0.25 degrees for X-series gears (ROBOTIS); 0.1-0.35 degrees.
     backlash: float | tuple[float, ...] = 0.0044
-    # V. The OpenMANIPULATOR-X's 12 V supply; 11.1 V on a 3-cell battery.
+    # V. The OpenMANIPULATOR-X's 12 V supply; 11.1 V on a 3-cell battery: 11.1-12.
     supply_voltage: float = 12.0
     # 1 to read positions in whole encoder ticks, as the servo does; 0 for a continuous one.
     quantise: int = 1
-    # kg held at the TCP besides the gripper: a cube (25 mm of wood, about 10 g) or the pen.
+    # kg held at the TCP besides the gripper: a cube (25 mm of wood, about 10 g) or the pen in
+    # its holder (10-30 g, assumed).
     payload: float = 0.0
     # N. The pen's drag on the paper, against its motion (a felt tip: 0.1 to 0.4 N, assumed).
     pen_drag: float = 0.0
     # s. From a write leaving the host to the goal taking effect, besides the packet's bytes:
     # the USB serial adapter's latency timer (1 ms as ROBOTIS recommends; 16 ms by default)
-    # and the servo's processing.
+    # and the servo's processing: 0.5-2 ms with the timer at 1 ms.
     latency: float = 0.001
     # Bd. The bus rate: 1 Mbps is the ROBOTIS default; the lab robots ran at 115200.
     baud_rate: int = 1_000_000
