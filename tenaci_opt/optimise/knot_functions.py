@@ -35,13 +35,11 @@ UNITS = {"q": 1.0, "v": 5.0, "a": 30.0, "j": 600.0, "h": 0.05}
 STATE_UNITS = np.concatenate([np.full(4, UNITS["q"]), np.full(4, UNITS["v"]),
                               np.full(4, UNITS["a"]), [UNITS["h"]]])
 CONTROL_UNITS = np.concatenate([np.full(4, UNITS["j"]), [UNITS["h"]]])
-# What the knot functions read besides a knot's own variables and its phases' anchors:
-# velocity, acceleration, jerk bounds of the tightest joint (3); each joint's velocity bound
-# (4); tolerances: vertical xy, segment distance, stroke pitch, vertical-leg pitch (4); the
-# smoothness weight (1); lower and upper joint limits between knots (8); the point a
-# vertical leg holds, in the link5 frame (3: the TCP, or a pen's tip; see `leg_point`); how
-# far a leg may lean out per metre risen (1); how far its pitch may turn at its stop, and
-# more per metre risen (2).
+# What the knot functions read besides a knot's variables and its phases' anchors: the
+# tightest joint's bounds (3), each joint's velocity bound (4), tolerances (xy, segment,
+# stroke pitch, leg pitch: 4), the smoothness weight (1), joint limits between knots (8), a
+# leg's held point in link5 (3, `leg_point`), its lean per metre (1), its pitch's turn at
+# the stop and per metre (2).
 GLOBALS = 26
 
 
@@ -176,20 +174,15 @@ def path_function(arm: Arm, phase: PhaseAtKnot) -> KnotFunction | None:
 
     pose = pose_at(q)
     poses = [pose]
-    # halfway through the interval too, with a pen: its leg held within 10 um at its knots
-    # strayed 30 um between them (3-demo-day at pace 0.2), where its tip inks the paper. A
-    # gripper's legs go without (their tolerance and lean leave the site's 3 mm far from
-    # tight, and the rows took a fifth of the tasks' solve time: measured)
+    # halfway through the interval too, with a pen, which inks where its leg strays between
+    # knots; a gripper's legs have room to spare, and the rows cost solve time (RESULTS.md)
     if phase.halfway and phase.kind != "free" and not phase.last:
         poses.append(pose_at(halfway))
     for at in poses:
         _path(out, phase.kind, at, start, end, tolerance, globals_[23], globals_[24:26])
     if vertical:
-        # never below the stop the leg leaves or reaches, at its knots: a place that dips
-        # under its own height would push the cube into what is below it (the legs' floor
-        # and box constraints are relieved for the contact at the stop). Not halfway between
-        # them too: that made fatrop hang inside an iteration on one motion of a generated
-        # layout (seed 1, layout 37), and the knots alone hold the TCP up to a micrometre
+        # never below the stop the leg leaves or reaches, at its knots, or a place would push
+        # the cube into what is below it; not halfway too, where fatrop hung (RESULTS.md)
         stop = start if phase.kind == "retreat" else end
         if not (phase.first if phase.kind == "retreat" else phase.last):  # not the stop itself
             out.add(pose[2] - stop[2], 0, ca.inf)
@@ -229,12 +222,9 @@ def _path(out: _Constraints, kind: str, pose, start, end, tolerance, lean, turn)
         out.within(pose[3] - start[3], tolerance[2])
 
 
-# Spheres (or sphere-box pairs) per clearance function: a motion with more calls it once per
-# block, so that a few compiled functions serve any count. Each call computes the link5 frame
-# again; passing the frame from one function to another instead made the Hessian 4x slower
-# (the chain between two functions, differentiated twice in MX). Blocks of 16 against 8: each
-# iteration 17% faster (median over the tasks' motions), a new process loads more compiled
-# functions (the stack task's first plan in it 2.6-3.3 s against 2.4-2.7)
+# Spheres (or sphere-box pairs) per clearance function, called once per block, so a few
+# compiled functions serve any count. Each call computes the link5 frame again: passing it
+# between functions slowed the Hessian. Why 16: RESULTS.md
 BLOCK = 16
 
 

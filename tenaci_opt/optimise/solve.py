@@ -62,10 +62,8 @@ class OptimiserSettings:
     # or swing into a holder's walls
     vertical_pitch_at_stop: float = 0.0125
     vertical_pitch_per_m: float = 2.5
-    # m a gripper's leg may lean out of the vertical per metre risen, in x and in y, beyond
-    # tolerance_xy: so the arm starts turning on its way up instead of braking first. Held
-    # within what a holder allows: as a cube's bottom rises past its walls (2 mm play each
-    # side), the lean, tolerance_xy and the pitch's turn together move it less than that
+    # m a gripper's leg may lean out of the vertical per metre risen, beyond tolerance_xy, so
+    # the arm turns on its way up; within the holder's 2 mm play as the cube rises past its walls
     leg_lean: float = 0.02
     # m of straight vertical retreat and approach at a grasp or release: as much as the site
     # needs (`legs`), within these
@@ -79,11 +77,8 @@ class OptimiserSettings:
     vertical_intervals: int = 4
     rounds: int = 3  # solve, check with FCL, grow the spheres, solve again
     box_reach: float = 0.08  # boxes farther than this from the seed's spheres are left out
-    # Sphere-box pairs that stay farther apart along the path get no constraint, nor do the
-    # spheres and links' solids that stay higher above the floor (an FCL round adds them where
-    # the solved path comes nearer). Against 3 and 5 cm: 5% fewer iterations over the tasks,
-    # 8% and 6% fewer on 50 generated layouts (seeds 1, 2), no fallback, plans within 0.02 s
-    # in 295 (measured)
+    # Sphere-box pairs farther apart along the path get no constraint, nor solids higher above
+    # the floor: an FCL round adds them where the path comes nearer. Why 2 and 3 cm: RESULTS.md
     pair_reach: float = 0.02
     floor_reach: float = 0.03
     sample_period: float = 0.01  # s between set-points: the executor's period (ROBOTIS: 10 ms)
@@ -107,15 +102,10 @@ class OptimiserSettings:
     # And below the jerk bound: the resample's acceleration rings with the jerk's switches
     # (3-enjoy's peak: 0.984 of the bound at 0.95, 0.998 at 0.99; measured).
     jerk_headroom: float = 0.95
-    # What the headrooms leave unused, each solved motion (but a stroke, held at its pace)
-    # takes back: it is retimed, uniformly, until its set-points meet these shares of the
-    # velocity, acceleration and jerk bounds as the verification measures them (`squeeze`).
-    # The jerk keeps 1%: ruckig, streaming the plan, meets each cycle's state exactly only
-    # with some to spare (with none, on 2a-demo-day it lost the plan by up to 0.96 rad).
+    # What the headrooms leave, each motion but a stroke takes back by a uniform retiming
+    # (`squeeze`). The jerk keeps 1%: ruckig meets each cycle's state only with some to spare.
     squeeze_shares: tuple[float, float, float] = (VELOCITY_SHARE * 0.999, 0.999, 0.99)
-    # motions solved at once, each in a thread of its own: CasADi lets go of Python while a
-    # solver runs, so two threads on two cores take the stack task's solves 1.7x as fast
-    # (measured: 8 motions of 2b-demo-day, 0.80 s one after the other, 0.47 s two at a time)
+    # motions solved at once, each in a thread: CasADi lets go of Python while a solver runs
     threads: int = 2
 
 

@@ -10,17 +10,11 @@ from ..limits import JointLimits
 from ..plan import Plan
 
 ORDERS = ("velocity", "acceleration", "jerk")
-# Position, velocity and acceleration are judged on the set-points and on the dense resample;
-# jerk on the set-points only (third differences at the plan's own period, what the servos are
-# sent). The resample is a cubic spline, whose jerk is piecewise constant and rings at every
-# jerk switch of the motion it passes through: on exactly known jerk-limited motions sampled
-# at 10 ms it read up to 25% above their true jerk, so it is reported as `ratio_dense` only.
+# Jerk is judged on the set-points only, what the servos are sent: the dense resample's cubic
+# spline rings at every jerk switch (RESULTS.md), so its jerk is reported as `ratio_dense`.
 DENSE_JERK = "reported"
-# A jump is a step between consecutive set-points that is large (> `jump` rad), much larger
-# than the smaller of the steps next to it, and more than the joint's velocity limit allows in
-# that interval (a branch flip, a spike); or a gap of more than `stage_gap` rad between one
-# stage's last set-point and the next one's first. Fast but smooth motion is the velocity
-# check's business, not this one's.
+# A jump: a step over `jump` rad, `JUMP_CONTRAST` times its smaller neighbour and past the
+# velocity limit (a branch flip, a spike); or a gap over `stage_gap` rad between stages.
 DEFAULT_JUMP = 0.2
 JUMP_CONTRAST = 4.0
 DEFAULT_STAGE_GAP = 0.1
