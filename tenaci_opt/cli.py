@@ -90,14 +90,17 @@ def cmd_plan(args) -> int:
 
     arm = _load_arm(args.robot)
     planner = args.planner
-    if args.threads is not None:
+    chosen = {name: value for name, value in (("threads", args.threads),
+                                              ("solver", args.solver)) if value is not None}
+    if chosen:
         if planner != "optimised":
-            raise InvalidInputError(f"--threads {args.threads}: only the optimised planner "
-                                    f"solves motions at once (--planner {planner})")
+            name, value = next(iter(chosen.items()))
+            raise InvalidInputError(f"--{name} {value}: only the optimised planner has it "
+                                    f"(--planner {planner})")
         from .optimise.solve import OptimiserSettings
         from .planners.optimised import OptimisedPlanner
 
-        planner = OptimisedPlanner(OptimiserSettings(threads=args.threads))
+        planner = OptimisedPlanner(OptimiserSettings(**chosen))
     planned = plan_task(args.task, planner, arm, period=args.period, margin=args.margin)
     path = save_plan(planned.plan, args.out)
     print(_summary(planned.plan, str(args.task)))
@@ -354,6 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "reference's, for the baselines, 0.01 s for optimised)")
     plan.add_argument("--threads", type=_whole, default=None,
                       help="optimised planner: motions solved at once (default 2)")
+    plan.add_argument("--solver", choices=("fatrop", "ipopt"), default=None,
+                      help="optimised planner: fatrop (the default), which hands a motion it "
+                           "fails to IPOPT, or IPOPT alone; the plan records each motion's")
     plan.add_argument("--margin", type=_non_negative, default=None,
                       help="clearance (m) below which verification fails in transit "
                            "(default: the planner's; 0 for the baselines, 0.005 for optimised)")

@@ -143,6 +143,23 @@ def test_plan_solves_as_many_motions_at_once_as_asked(tmp_path, capsys):
         assert info.value.code == 2 and "--threads" in capsys.readouterr().err
 
 
+def test_the_solver_is_the_users_choice_and_each_motion_records_its_own(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    solvers = {}
+    for solver in ("fatrop", "ipopt"):
+        code, stdout, err = run(capsys, "plan", TASK_2A, "--planner", "optimised", "--solver",
+                                solver, "--out", str(out))
+        assert code == 0 and "verdict: PASSED" in stdout, err
+        motions = json.loads(out.read_text())["settings"]["optimiser"]["motions"]
+        solvers[solver] = {m["solver"] for m in motions if m["status"] == "optimised"}
+    assert solvers["ipopt"] == {"ipopt"} and "fatrop" in solvers["fatrop"]
+    code, _, err = run(capsys, "plan", TASK_2A, "--solver", "ipopt", "--out", str(out))
+    assert code == 2 and "--solver ipopt: only the optimised planner" in err
+    with pytest.raises(SystemExit) as info:
+        main(["plan", TASK_2A, "--planner", "optimised", "--solver", "snopt"])
+    assert info.value.code == 2 and "invalid choice: 'snopt'" in capsys.readouterr().err
+
+
 def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsys):
     out = tmp_path / "plan.json"
     code, stdout, err = run(capsys, "plan", str(REPO / "tests" / "data" / "boxed-in.toml"),
