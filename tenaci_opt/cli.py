@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import sys
 from pathlib import Path
@@ -326,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="tenaci-opt",
         description="Trajectory planning for the ROBOTIS OpenMANIPULATOR-X.",
     )
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="say what the planners, the batch and the executor do (-vv: more)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="graphical simulations of the arm model")
@@ -508,6 +511,12 @@ def _band_samples(text: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.verbose:  # the project's own loggers only, not every library's
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+        logger = logging.getLogger("tenaci_opt")
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO if args.verbose == 1 else logging.DEBUG)
     try:
         return args.handler(args)
     except TenaciError as exc:

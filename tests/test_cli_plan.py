@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 
 import pytest
 from PIL import Image
@@ -158,6 +160,20 @@ def test_the_solver_is_the_users_choice_and_each_motion_records_its_own(tmp_path
     with pytest.raises(SystemExit) as info:
         main(["plan", TASK_2A, "--planner", "optimised", "--solver", "snopt"])
     assert info.value.code == 2 and "invalid choice: 'snopt'" in capsys.readouterr().err
+
+
+def test_verbose_says_what_the_planner_does(tmp_path):
+    def plan(*flags):
+        return subprocess.run([sys.executable, "-m", "tenaci_opt.cli", *flags, "plan",
+                               str(TASK_2A), "--planner", "optimised", "--out",
+                               str(tmp_path / "plan.json")], capture_output=True, text=True)
+
+    quiet, verbose = plan(), plan("-v")
+    assert quiet.returncode == verbose.returncode == 0
+    assert "tenaci_opt.planners.optimised" not in quiet.stderr
+    said = [line for line in verbose.stderr.splitlines()
+            if line.startswith("tenaci_opt.planners.optimised: ")]
+    assert len(said) >= 6 and any(": optimised duration" in line for line in said)
 
 
 def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsys):

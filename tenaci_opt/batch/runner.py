@@ -7,6 +7,7 @@ rows wherever it runs. A rerun reads the rows already stored and skips those pro
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -19,6 +20,8 @@ from ..atomic_io import OutputError, write_text_atomic
 from ..errors import InvalidInputError, TenaciError
 from .job import JobResult, plan_problem, problem_name
 from .rows import Row, load_row, row_path, save_row, write_summary
+
+log = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT_S = 10
 
@@ -97,6 +100,7 @@ def _store(folder: Path, result: JobResult) -> Row:
     if result.plan_json is not None:
         write_text_atomic(folder / result.row.plan_file, result.plan_json)
     save_row(folder, result.row)
+    log.info("%s (%s): %s", result.row.problem, result.row.planner, result.row.status)
     return result.row
 
 

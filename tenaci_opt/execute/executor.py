@@ -15,6 +15,7 @@ Order of work (nothing moves before the last of the checks):
 from __future__ import annotations
 
 import gc
+import logging
 import signal
 import sys
 import threading
@@ -63,6 +64,7 @@ class _Segment:
         return self.stream.command.goals[k] if self.written is None else self.written[k]
 
 
+log = logging.getLogger(__name__)
 EXPECTED_MARGIN_S = 0.1  # goals kept beyond the lead time, for reads that come late
 COMPENSATION_RAMP_S = 0.3  # the compensation eased in from the rest at the start
 
@@ -219,6 +221,7 @@ class Executor:
         return time.monotonic() - self.t0
 
     def _event(self, event: str, text: str, sync: bool = False, **fields):
+        log.info("%s: %s", event, text)
         self.events.append(text)
         self.log.event(self._now(), event, sync=sync, text=text, **fields)
 

@@ -5,6 +5,7 @@ stages of that motion (marked in the plan) when it cannot be made to work."""
 
 from __future__ import annotations
 
+import logging
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from functools import partial
@@ -52,6 +53,8 @@ from ..robot_geometry import GRIPPER_BODIES
 from ..verify.events import replay
 from .base import PlanningProblem, register
 from .baseline_scaled import BaselineScaledPlanner
+
+log = logging.getLogger(__name__)
 
 CHECK_STEP = 0.01  # s between the configurations FCL checks after a solve
 STOP_PASSES = 3  # rounds of turning stops in contact
@@ -234,8 +237,11 @@ class OptimisedPlanner:
 
     @staticmethod
     def _entry(waypoints, motion: Motion, status: str, **fields) -> dict:
-        return {"from": waypoints[motion.start].name, "to": waypoints[motion.end].name,
-                "status": status, **fields}
+        entry = {"from": waypoints[motion.start].name, "to": waypoints[motion.end].name,
+                 "status": status, **fields}
+        log.info("%s -> %s: %s %s", entry["from"], entry["to"], status,
+                 ", ".join(f"{k} {v}" for k, v in fields.items()))
+        return entry
 
     def _optimise(self, arm, problem, motion: Motion, q_seed, total, ctx):
         waypoints = problem.waypoints
