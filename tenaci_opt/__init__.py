@@ -1,6 +1,36 @@
-"""tenaci-opt: trajectory planning for the ROBOTIS OpenMANIPULATOR-X."""
+"""tenaci-opt: trajectory planning for the ROBOTIS OpenMANIPULATOR-X.
+
+The names a user needs, from their stages' modules. All but the arm and the error root load
+on first use, so that `import tenaci_opt` (and every command line start) stays quick.
+"""
+
+from importlib import import_module
 
 from .arm import HOME_POSE, Arm
 from .errors import TenaciError
 
-__all__ = ["Arm", "HOME_POSE", "TenaciError"]
+_LAZY = {
+    "load_robot": "robot_file",
+    "load_scene": "scene",
+    "load_task": "program.task_file",
+    "plan_task": "pipeline",
+    "get_planner": "planners",
+    "verify_plan": "verify",
+    "load_plan": "plan_io",
+    "save_plan": "plan_io",
+    "stream_plan": "streaming",
+}
+
+__all__ = ["Arm", "HOME_POSE", "TenaciError", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'tenaci_opt' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)
