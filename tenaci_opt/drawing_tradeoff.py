@@ -150,17 +150,17 @@ def _baseline_streamed(task: str | Path, arm: Arm, period: float, scale: float,
 def coursework_scale(task: str | Path, arm: Arm, period: float, seconds: float) -> float:
     """The time scale at which the baseline takes `seconds` on the coursework's bus (set-points
     fall on each stage's own grid, so the time is only nearly proportional to the scale)."""
-    def duration(scale):
-        return _baseline_streamed(task, arm, period, scale, verify=False)[1].duration
+    def miss(scale):
+        return _baseline_streamed(task, arm, period, scale, verify=False)[1].duration - seconds
 
     low, high = 0.05, 20.0  # the time grows with the scale, by steps: bisect, keep the nearest
-    best = min((low, high), key=lambda s: abs(duration(s) - seconds))
+    best, best_miss = min(((s, miss(s)) for s in (low, high)), key=lambda e: abs(e[1]))
     for _ in range(SCALE_ROUNDS):
         middle = np.sqrt(low * high)
-        taken = duration(middle)
-        if abs(taken - seconds) < abs(duration(best) - seconds):
-            best = middle
-        low, high = (middle, high) if taken < seconds else (low, middle)
+        off = miss(middle)
+        if abs(off) < abs(best_miss):
+            best, best_miss = middle, off
+        low, high = (middle, high) if off < 0 else (low, middle)
     return float(best)
 
 
