@@ -23,6 +23,9 @@ def vectors() -> dict:
 
 
 TASKS = sorted((REPO / "tasks").glob("*.toml"))
+# the coursework's own tasks, whose times are the reference team's: calibrate.toml is the
+# project's, with times of its own
+COURSEWORK_TASKS = [p for p in TASKS if p.stem != "calibrate"]
 _PLANNED: dict = {}
 
 

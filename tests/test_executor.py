@@ -403,3 +403,21 @@ def test_sigterm_brakes_and_holds(arm, short_plan, tmp_path):
             assert_safe_stop(log, emulator, arm)
     finally:
         signal.signal(signal.SIGTERM, stray)
+
+
+def test_the_shipped_calibration_run_fits_the_arm_it_ran_on(planned, arm, tmp_path):
+    """tasks/calibrate.toml, run on an arm unlike the model's defaults, and its log fitted:
+    the fit finds that arm's gain, stall torque (its sag) and backlash."""
+    from tenaci_opt.servo.calibrate import fit_servo_model
+
+    plan = planned(REPO / "tasks" / "calibrate.toml", "optimised").plan
+    assert plan.verification.passed, plan.verification.summary
+    truth = ServoParams(position_gain=30.0, stall_torque=3.4, backlash=0.0065)
+    with emulator_for(arm, plan, params=truth) as emulator:
+        summary = run(arm, plan, emulator, tmp_path, allow_unverified=False)
+    assert summary.completed
+    fit = fit_servo_model(load_run_log(summary.log_path).servo_log(), ServoParams(), arm)
+    assert fit.rms_rad < 0.5 * fit.rms_rad_before
+    assert fit.params.position_gain == pytest.approx(30.0, rel=0.15)
+    assert fit.params.stall_torque == pytest.approx(3.4, rel=0.15)
+    assert fit.params.backlash == pytest.approx(0.0065, abs=0.002)

@@ -6,7 +6,7 @@ import pytest
 from tenaci_opt.derivatives import stage_derivatives
 from tenaci_opt.plan_io import load_plan, save_plan
 
-from .conftest import TASKS
+from .conftest import COURSEWORK_TASKS, TASKS
 
 
 @pytest.mark.parametrize("planner", ["baseline", "baseline-scaled"])
@@ -21,9 +21,11 @@ def test_task_file_plans_and_verifies(planned, path, planner, tmp_path, arm):
     v = plan.verification
     for key in ("limits", "clearance", "worst_limit", "min_clearance_m"):
         assert key in v.details
-    # The gripper events the verification replays match what the program grasped.
+    # The gripper events the verification replays match what the program grasped (a
+    # calibrate task only visits poses, and grasps nothing).
     grasped = [e["object"] for e in v.details["clearance"]["events"] if e["event"] == "grasp"]
-    assert grasped and all(g in result.program.initial.objects for g in grasped)
+    assert bool(grasped) == (result.program.task.kind != "calibrate")
+    assert all(g in result.program.initial.objects for g in grasped)
     loaded = load_plan(save_plan(plan, tmp_path / "plan.json"))
     assert loaded.verification.passed == v.passed
     np.testing.assert_array_equal(loaded.stages[-1].q, plan.stages[-1].q)
@@ -48,7 +50,7 @@ def test_scaled_baseline_keeps_velocity_and_acceleration(planned, path):
         assert tightest == pytest.approx(1.0, rel=1e-6)
 
 
-@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", COURSEWORK_TASKS, ids=lambda p: p.stem)
 def test_reference_times_break_the_servo_limits(planned, path):
     """What the reference really did: its hand-tuned times exceed the velocity limit."""
     limits = planned(path, "baseline").plan.verification.details["limits"]

@@ -71,3 +71,26 @@ def test_a_cube_carried_into_another_s_place_fails_verification(tmp_path, arm):
     verdict = verify_plan(plan, arm, task_scene(task), task=task)
     assert not verdict.passed
     assert "cube 1" in verdict.summary and "cube 2" in verdict.summary
+
+
+@pytest.mark.parametrize(("poses", "words"), [
+    ("[[0.0, 0.2, 0.15, 0.0]]", "list of 2 to 100 poses"),
+    ("[[0.0, 0.2, 0.15], [0.1, 0.2, 0.1, 0.0]]", "poses[0]"),
+    ('[[0.0, 0.2, 0.15, "up"], [0.1, 0.2, 0.1, 0.0]]', "four finite numbers"),
+    ("[[0.0, 0.2, 0.15, nan], [0.1, 0.2, 0.1, 0.0]]", "poses[0]"),
+])
+def test_a_calibrate_tasks_poses_are_checked(tmp_path, poses, words):
+    path = tmp_path / "task.toml"
+    path.write_text(HEAD.format(kind="calibrate") + f"poses = {poses}\n")
+    with pytest.raises(TaskFileError, match="poses") as caught:
+        load_task(path)
+    assert words in str(caught.value) and str(path) in str(caught.value)
+    path.write_text(HEAD.format(kind="move") + "poses = [[0, 0.2, 0.1, 0], [0, 0.2, 0.1, 0]]\n"
+                    "[[cubes]]\nstart = [0.1, 0.15]\nfinish = [0.0, 0.2]\n")
+    with pytest.raises(TaskFileError, match="only a 'calibrate' task visits poses"):
+        load_task(path)
+
+
+def test_the_shipped_calibrate_task_visits_its_poses():
+    task = load_task(REPO / "tasks" / "calibrate.toml")
+    assert task.kind == "calibrate" and len(task.poses) >= 6 and not task.cubes

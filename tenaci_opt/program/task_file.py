@@ -1,7 +1,8 @@
 """Task files: what to do (move, rotate, stack, draw, breakfast) on which scene.
 
 ```toml
-kind = "move"   # move (2a), rotate (2b: red up), stack (2c: red away), draw (3), breakfast (4)
+kind = "move"   # move (2a), rotate (2b: red up), stack (2c: red away), draw (3), breakfast (4),
+                # calibrate (tool poses visited in turn, for a log to fit the servo model to)
 scene = "../scenes/coursework.toml"   # relative to the task file, or absolute
 [baseline]
 avoidance_bounce = true
@@ -29,8 +30,9 @@ from ..scene import CUBE_SIZE, RED_FACES
 from ..toml_fields import TomlTable
 from .strokes import Arc, Line, Stroke
 
-TaskKind = Literal["move", "rotate", "stack", "draw", "breakfast"]
-TASK_KINDS: tuple[TaskKind, ...] = ("move", "rotate", "stack", "draw", "breakfast")
+TaskKind = Literal["move", "rotate", "stack", "draw", "breakfast", "calibrate"]
+TASK_KINDS: tuple[TaskKind, ...] = ("move", "rotate", "stack", "draw", "breakfast", "calibrate")
+MAX_POSES = 100
 
 
 class TaskFileError(ConfigFileError):
@@ -56,6 +58,8 @@ class Task:
     cubes: tuple[CubeTask, ...]
     strokes: tuple[Stroke, ...]
     text: str  # what breakfast writes, or a draw task without strokes
+    # tool poses (x, y, z, pitch in m and rad) a calibrate task visits in turn, resting at each
+    poses: tuple[tuple[float, float, float, float], ...] = ()
 
 
 def _stroke(table: TomlTable) -> Stroke:
@@ -114,7 +118,7 @@ def _check_sites(path: Path, kind: str, cubes: list[CubeTask]) -> None:
 
 def load_task(path: str | Path) -> Task:
     root = TomlTable.load(path, TaskFileError)
-    root.only("kind", "scene", "baseline", "cubes", "strokes", "text")
+    root.only("kind", "scene", "baseline", "cubes", "strokes", "text", "poses")
     kind = root.string("kind", required=True, choices=TASK_KINDS)
     scene_value = root.string("scene", required=True)
     scene_path = Path(scene_value)
@@ -146,6 +150,7 @@ def load_task(path: str | Path) -> Task:
     strokes = tuple(_stroke(t) for t in root.tables("strokes"))
     if kind == "draw" and not strokes and "text" not in root.data:
         root.fail("strokes", "a 'draw' task needs at least one [[strokes]] entry, or a text")
+    poses = _poses(root) if kind == "calibrate" or root.has("poses") else ()
     return Task(
         path=root.path,
         kind=kind,
@@ -154,4 +159,22 @@ def load_task(path: str | Path) -> Task:
         cubes=tuple(cubes),
         strokes=strokes,
         text=root.string("text", default="ENJOY!"),
+        poses=poses,
     )
+
+
+def _poses(root: TomlTable) -> tuple[tuple[float, float, float, float], ...]:
+    """A calibrate task's poses: 2 to `MAX_POSES` lists of [x, y, z, pitch]."""
+    value = root.data.get("poses")
+    if root.data.get("kind") != "calibrate":
+        root.fail("poses", "only a 'calibrate' task visits poses")
+    if not isinstance(value, list) or not 2 <= len(value) <= MAX_POSES:
+        root.fail("poses", f"must be a list of 2 to {MAX_POSES} poses [x, y, z, pitch] (m, "
+                           f"rad), got {value!r:.80}")
+    for k, entry in enumerate(value):
+        if not isinstance(entry, list) or len(entry) != 4 or any(
+                isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                for v in entry):
+            root.fail("poses", f"poses[{k}] = {entry!r:.80}: must be [x, y, z, pitch], four "
+                               "finite numbers (m, rad)")
+    return tuple(tuple(float(v) for v in entry) for entry in value)

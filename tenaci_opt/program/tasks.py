@@ -17,6 +17,7 @@ from ..scene import Scene, load_scene, make_cube, make_holder, validate_layout
 from ..waypoint import Waypoint
 from .action import Action, ProgramContext
 from .breakfast import breakfast_program
+from .calibration_actions import VisitPoses
 from .cube_actions import MoveCube, RotateCube, Site, avoidance_bounces
 from .draw_actions import DrawStrokes, PickPen
 from .faces import rotations_between
@@ -106,6 +107,8 @@ def build_program(task: Task, arm: Arm, params: BaselineParams | None = None) ->
                                         f"(x {list(scene.sheet.x)}, y {list(scene.sheet.y)})")
         strokes = task.strokes or tuple(sheet_text_strokes(task.text, scene.sheet))
         actions = [PickPen(), DrawStrokes(strokes)]
+    elif task.kind == "calibrate":
+        actions = [VisitPoses(task.poses)]
     else:
         actions = breakfast_program(task, scene)
     ctx = ProgramContext(arm, params)
