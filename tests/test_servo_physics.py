@@ -205,3 +205,20 @@ def test_calibration_recovers_the_backlash():
     fit = fit_servo_model(excited_log(truth))
     assert fit.params.backlash == pytest.approx(0.008, abs=0.0015)
     assert fit.params.position_gain == pytest.approx(18.0, rel=0.05)
+
+
+def test_simulate_reports_a_drawing_over_the_band(planned, tmp_path, capsys):
+    from tenaci_opt.cli import main
+    from tenaci_opt.plan_io import save_plan
+
+    path = save_plan(planned(REPO / "tasks" / "3-demo-day.toml", "optimised").plan,
+                     tmp_path / "plan.json")
+    assert main(["simulate", str(path), "--band", "3", "--compensate"]) == 0
+    out = capsys.readouterr().out
+    assert "drawing (compensated goals)" in out and "over the band (3 parameter sets" in out
+    worst = {line.split()[0] + line.split()[1]: float(line.split("/")[-1].split()[0])
+             for line in out.splitlines() if line.startswith("  shape")}
+    assert set(worst) == {"shaperms", "shapemax"} and worst["shapemax"] >= worst["shaperms"]
+    with pytest.raises(SystemExit) as caught:
+        main(["simulate", str(path), "--band", "1"])
+    assert caught.value.code == 2 and "allowed 2 to 200" in capsys.readouterr().err
