@@ -120,19 +120,19 @@ class TradeoffPoint:
         return self.nominal.max_mm
 
 
-def simulated_drawing(arm: Arm, plan: Plan, command: CommandStream, clock, band: list[ServoParams],
-               compensate: bool, lead: float = 0.0) -> tuple[list[DrawingAccuracy], list[dict]]:
+def simulated_drawing(arm: Arm, plan: Plan, command: CommandStream, clock,
+                      band: list[ServoParams], compensate: bool, lead: float = 0.0
+                      ) -> tuple[list[DrawingAccuracy], list[dict]]:
     """The drawing's accuracy, and each stroke's, under every parameter set of the band;
     compensated for the nominal (first) set's loads, if asked: each goal for the load where
     the arm is meant to be `lead` s after it is written."""
     tip = pen_tip_in_link5(arm, plan)
-    nominal = band[0]
-    if compensate:
-        expected = plan_loads(arm, plan, clock, nominal, tip)
-        command = compensated(command, expected.at(command.t + lead), nominal)
+    loads = [plan_loads(arm, plan, clock, params, tip) for params in band]
+    if compensate:  # for the nominal set's loads
+        command = compensated(command, loads[0].at(command.t + lead), band[0])
     whole, strokes = [], []
-    for params in band:
-        response = simulate(command, params, loads=plan_loads(arm, plan, clock, params, tip))
+    for params, load in zip(band, loads, strict=True):
+        response = simulate(command, params, loads=load)
         whole.append(drawing_accuracy(arm, plan, response, clock))
         strokes.append(stroke_accuracy(arm, plan, response, clock))
     return whole, strokes

@@ -17,10 +17,10 @@ from .errors import InvalidInputError
 from .plan import Plan
 from .polylines import nearest_on_segments
 from .robot_geometry import body_frames
+from .servo.loads import INKS
 from .servo.model import ServoResponse
 from .waypoint import Role
 
-INKS = 0.0005  # m: a pen tip this close to the paper (or into it) leaves a mark
 SETTLED = 0.0005  # m from the stop
 
 

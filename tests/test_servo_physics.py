@@ -222,3 +222,13 @@ def test_simulate_reports_a_drawing_over_the_band(planned, tmp_path, capsys):
     with pytest.raises(SystemExit) as caught:
         main(["simulate", str(path), "--band", "1"])
     assert caught.value.code == 2 and "allowed 2 to 200" in capsys.readouterr().err
+
+
+def test_loads_that_do_not_fit_the_goals_are_refused(arm):
+    stream = CommandStream(np.array([0.0, 0.1]), np.zeros((2, 4)), ProfileRegisters(30, 10))
+    with pytest.raises(InvalidInputError, match=r"loads must be \(2, 4\)"):
+        compensated(stream, np.zeros((2, 3)), ServoParams())
+    with pytest.raises(InvalidInputError, match="times .* and torques"):
+        LoadTimeline(np.array([0.0, 1.0]), np.zeros((3, 4)))
+    with pytest.raises(InvalidInputError, match="for 3 joints, the stream has 4"):
+        simulate(stream, loads=LoadTimeline(np.array([0.0, 1.0]), np.zeros((2, 3))))

@@ -37,9 +37,9 @@ def lash_sides(t: np.ndarray, goals: np.ndarray, loads: np.ndarray) -> np.ndarra
     velocity = np.gradient(goals, t, axis=0) if t.size > 1 else np.zeros_like(goals)
     behind = np.where(np.abs(velocity) > REVERSAL_SPEED, -np.sign(velocity), 0.0)
     sides = np.where(np.abs(loads) > LASH_TORQUE, np.sign(loads), behind)
-    for k in range(1, t.size):  # standing keeps the side it had
-        sides[k] = np.where(sides[k] == 0, sides[k - 1], sides[k])
-    return sides
+    # standing keeps the side it had: each sample takes the latest side that was not 0
+    latest = np.maximum.accumulate(np.where(sides != 0, np.arange(t.size)[:, None], 0), axis=0)
+    return np.take_along_axis(sides, latest, axis=0)
 
 
 def backlash_pulses(t: np.ndarray, goals: np.ndarray, loads: np.ndarray,

@@ -15,7 +15,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InvalidInputError
 from ..plan import Plan
-from ..robot_geometry import body_frames
+from ..robot_geometry import body_frames, tcp_from_link5
 from ..trajectory import PlanTrajectory
 from ..validation import finite_array, require_increasing
 from .params import ServoParams
@@ -28,8 +28,8 @@ LINK_MASSES = {
     "link4": (0.1327, (0.0909, 0.0004, 0.0002)),
     "link5": (0.1433, (0.0442, 0.0, 0.0089)),
 }
-TCP_IN_LINK5 = (0.126, 0.0, 0.0)
-INKS = 0.0005  # m: a pen tip this close to the paper (or into it) drags on it
+TCP_IN_LINK5 = tuple(tcp_from_link5()[:3, 3])
+INKS = 0.0005  # m: a pen tip this close to the paper (or into it) marks it, and drags on it
 TIMELINE_STEP = 0.01  # s between the poses a plan's loads are worked out at
 
 
