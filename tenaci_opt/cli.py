@@ -52,6 +52,12 @@ def _summary(plan, label: str) -> str:
     d = v.details
     lines = [f"{label}: planner {plan.planner}, {len(plan.stages)} stages, "
              f"motion time {plan.duration:.2f} s"]
+    actions = [s.gripper_action for s in plan.stages if s.gripper_action is not None]
+    if actions:
+        lines.append(f"whole task: {plan.whole_time:.2f} s (the arm's motions "
+                     f"{plan.duration:.2f} s, holds for {len(actions)} gripper actions "
+                     f"{plan.gripper_time:.2f} s, of which the gripper moves "
+                     f"{sum(a.gripper_s for a in actions):.2f} s)")
     if d:
         worst = d["worst_limit"]
         lines.append(f"worst limit ratio: {worst['ratio']:.2f} ({worst['name']})")
@@ -252,6 +258,7 @@ def cmd_emulate(args) -> int:
         signal.signal(number, lambda *_: done.set())
     with BusEmulator(ids=ids, baud_rate=args.baud, params=params, faults=faults,
                      start_ticks=start, keep_packets=False, record=args.record,
+                     grip_width=args.grip_width,
                      arm=arm) as bus:
         print(f"emulated bus on {bus.path} (servos {', '.join(map(str, ids))}, XM430-W350, "
               f"{args.baud} Bd); Ctrl-C to stop", flush=True)
@@ -430,6 +437,10 @@ def build_parser() -> argparse.ArgumentParser:
                               "stall:12@1 (repeatable)")
     emulate.add_argument("--record", help="log every instruction packet received to this "
                                           "file (JSON lines: time, id, instruction, bytes)")
+    emulate.add_argument("--grip-width", type=_grip_width, default=0.025,
+                         help="m across what the gripper closes on: its fingers stop on the "
+                              "faces and squeeze (default the coursework's 0.025 m cubes; "
+                              "'none': nothing)")
     emulate.set_defaults(handler=cmd_emulate)
 
     batch = sub.add_parser("batch", help="plan many task files or generated layouts: one plan "
@@ -487,6 +498,16 @@ def _positive(text: str) -> float:
 
 def _non_negative(text: str) -> float:
     return _number(text, allow_zero=True)
+
+
+def _grip_width(text: str) -> float | None:
+    """A width in m, more than 0 and less than the fingers open to, or 'none'."""
+    if text.strip().lower() == "none":
+        return None
+    value = _positive(text)
+    if value >= 0.08:
+        raise argparse.ArgumentTypeError(f"{text!r} m: the fingers open to under 0.08 m")
+    return value
 
 
 def _whole(text: str) -> int:

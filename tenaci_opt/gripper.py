@@ -84,6 +84,11 @@ class Gripper:
         return int(round(CENTER_TICK + angle * TICKS_PER_TURN / (2 * math.pi)))
 
     @staticmethod
+    def opening_of_ticks(ticks: float) -> float:
+        """The opening (m per finger) at Present Position `ticks` of the gripper servo."""
+        return opening_from_servo_angle(_ticks_to_angle(ticks))
+
+    @staticmethod
     def jaw_gap(opening: float) -> float:
         """Distance between the finger pads (m)."""
         return 2 * (JAW_HALF_WIDTH_M + opening)

@@ -10,6 +10,7 @@ from .errors import PlanFileError
 from .plan import Plan, Verification
 from .planners import PlanningProblem, get_planner
 from .planners.base import Planner
+from .planners.gripper_schedule import schedule_gripper
 from .program.task_file import Task, load_task
 from .program.tasks import Program, build_program, task_scene
 from .scene import Scene
@@ -49,7 +50,8 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
         settings["task_planner"] = stops.to_dict()
     problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
                               stops_searched=stops is not None)
-    plan = planner_impl.plan(problem)
+    plan = schedule_gripper(planner_impl.plan(problem), arm, scene,
+                            getattr(planner_impl, "gripper_style", "fast"), margin=margin)
     verdict = verify_plan(plan, arm, scene, margin=margin, task=task) if verify \
         else Verification.unverified()
     plan = replace(plan, verification=verdict)

@@ -28,6 +28,66 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
+@dataclass(frozen=True)
+class GripperAction:
+    """The gripper command at a stage's end, as planned: a grasp, a release or another move;
+    the opening (m per finger) at which the arm may go on (`done`); the width of what the
+    fingers close on or let go (m; None: nothing); the profile the gripper servo is sent
+    (span and acceleration, ms); the modelled time from the command to done (`gripper_s`);
+    and how long the arm holds on the stop for it (`hold_s`, s), the stream's lag included."""
+
+    kind: str
+    done: float
+    width: float | None
+    span_ms: int
+    acceleration_ms: int
+    gripper_s: float
+    hold_s: float
+
+    def __post_init__(self):
+        if self.kind not in ("grasp", "release", "move"):
+            raise InvalidInputError(f"gripper action kind {self.kind!r}: allowed grasp, "
+                                    "release, move")
+        for name in ("done", "gripper_s", "hold_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not np.isfinite(value):
+                raise InvalidInputError(f"gripper action {name} = {value!r}: must be a number")
+        if self.width is not None and not (isinstance(self.width, (int, float))
+                                           and 0 < self.width < 0.1):
+            raise InvalidInputError(f"gripper action width = {self.width!r}: a width in m "
+                                    "(0 to 0.1) or null")
+        for name in ("span_ms", "acceleration_ms"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise InvalidInputError(f"gripper action {name} = {value!r}: whole ms >= 0")
+        if not 0 <= self.gripper_s <= 10 or not 0 <= self.hold_s <= 10:
+            raise InvalidInputError(f"gripper action times {self.gripper_s!r}, "
+                                    f"{self.hold_s!r} s: allowed 0 to 10 s")
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "done_m": self.done, "width_m": self.width,
+                "profile_ms": [self.span_ms, self.acceleration_ms],
+                "gripper_s": self.gripper_s, "hold_s": self.hold_s}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> GripperAction:
+        if not isinstance(data, dict):
+            raise InvalidInputError("must be an object")
+        allowed = {"kind", "done_m", "width_m", "profile_ms", "gripper_s", "hold_s"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise InvalidInputError(f"unknown key {unknown[0]!r}; allowed: {sorted(allowed)}")
+        missing = sorted(allowed - set(data))
+        if missing:
+            raise InvalidInputError(f"missing {missing[0]!r}")
+        profile = data["profile_ms"]
+        if not isinstance(profile, list) or len(profile) != 2:
+            raise InvalidInputError(f"profile_ms = {profile!r}: [span, acceleration] in ms")
+        return cls(data["kind"], data["done_m"], data["width_m"], profile[0], profile[1],
+                   data["gripper_s"], data["hold_s"])
+
+
 @dataclass(frozen=True, eq=False)
 class Stage:
     """One trajectory: set-point times t (n,) from the stage's start, servo angles q (n, 4),
@@ -39,6 +99,7 @@ class Stage:
     interpolation: Interpolation = "task"
     name: str = ""
     waypoint: int = -1  # index of the waypoint the stage ends at, in Plan.waypoints
+    gripper_action: GripperAction | None = None  # the timing of the command at its end
 
     def __post_init__(self):
         t = _readonly(self.t)
@@ -112,6 +173,17 @@ class Plan:
     def duration(self) -> float:
         """Motion time: the sum of the stages' durations (s), gripper actions excluded."""
         return float(sum(stage.duration for stage in self.stages))
+
+    @property
+    def gripper_time(self) -> float:
+        """The arm's holds for its gripper actions (s), as planned."""
+        return float(sum(stage.gripper_action.hold_s for stage in self.stages
+                         if stage.gripper_action is not None))
+
+    @property
+    def whole_time(self) -> float:
+        """The whole task's time (s): the motions and the holds for the gripper."""
+        return self.duration + self.gripper_time
 
     @property
     def stage_ends(self) -> np.ndarray:

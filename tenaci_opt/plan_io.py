@@ -11,7 +11,7 @@ from pathlib import Path
 from .atomic_io import write_text_atomic
 from .errors import InvalidInputError, PlanFileError
 from .limits import JointLimits
-from .plan import Plan, Stage, Verification
+from .plan import GripperAction, Plan, Stage, Verification
 from .waypoint import Waypoint
 
 PLAN_SCHEMA = 1
@@ -48,6 +48,8 @@ def plan_to_dict(plan: Plan) -> dict:
                 "t": s.t.tolist(),
                 "q": s.q.tolist(),
                 "gripper": s.gripper,
+                **({"gripper_action": s.gripper_action.to_dict()}
+                   if s.gripper_action is not None else {}),
             }
             for s in plan.stages
         ],
@@ -112,6 +114,13 @@ def plan_from_dict(data: dict, path: Path) -> Plan:
     for i, item in enumerate(_require(data, "stages", list, path)):
         if not isinstance(item, dict):
             raise PlanFileError(path, f"stages[{i}]", "must be an object")
+        action = None
+        if item.get("gripper_action") is not None:
+            try:
+                action = GripperAction.from_dict(item["gripper_action"])
+            except (TypeError, InvalidInputError) as exc:
+                raise PlanFileError(path, f"stages[{i}].gripper_action",
+                                    f"invalid: {exc}") from None
         try:
             stages.append(
                 Stage(
@@ -122,6 +131,7 @@ def plan_from_dict(data: dict, path: Path) -> Plan:
                     name=item.get("name", ""),
                     waypoint=_waypoint_index(item.get("waypoint", -1), len(waypoints), path,
                                              i),
+                    gripper_action=action,
                 )
             )
         except (KeyError, TypeError, ValueError, InvalidInputError) as exc:

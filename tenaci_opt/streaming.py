@@ -6,8 +6,9 @@ stream is servo-feasible whatever the plan or the arm's starting state.
 - Each cycle, ruckig is given the plan's state one period ahead as its target, reached in no
   less than one period: a feasible plan is followed exactly, a plan that breaks the limits is
   followed as closely as they allow.
-- At each gripper command the goals hold on the stop (`gripper_dwell`); the command goes out
-  when the arm, which trails its goals by the profile's lag (and the servos' own), is there.
+- At each gripper command the goals hold on the stop for the plan's hold (`gripper_dwell` for
+  an untimed command); the command goes out when the arm, which trails its goals by the
+  profile's lag (and the servos' own), is there.
 - `braking_stream` stops the arm from any state within the limits.
 
 Default period 10 ms with the time-based profile spanning 30 ms, accelerating for 10 ms (what
@@ -42,9 +43,7 @@ class StreamSettings:
     registers: ProfileRegisters = ProfileRegisters(30, 10)
     lead: bool = True  # expect the arm the profile's lag (and `servo_lag`) behind its goals
     servo_lag: float = 0.0  # s the servos trail their profile (a P loop: 1 / gain)
-    # s held at each gripper command: the arm settles on the stop and the gripper servo
-    # closes or opens (its own profile and the squeeze; assumed), as the reference waited
-    # for Moving = 0 before commanding the gripper
+    # s held at a gripper command the plan does not time (a plan's own actions say theirs)
     gripper_dwell: float = 0.3
 
     @classmethod
@@ -255,8 +254,11 @@ def stream_plan(plan: Plan, limits: JointLimits, settings: StreamSettings | None
             command = pending.pop(0)
             # the gripper acts when the arm, `lead` behind its goals, is on the stop
             gripper.append(GripperCommand(plan_start + period * len(clock) + lead,
-                                          command.opening))
-            clock += [command.t] * (1 + int(round(settings.gripper_dwell / period)))
+                                          command.opening, command.action))
+            # the plan's hold, or for an untimed command the settings' dwell
+            cycles = 1 + int(round(settings.gripper_dwell / period)) if command.action is None \
+                else max(1, int(round(command.action.hold_s / period)))
+            clock += [command.t] * cycles
         else:
             clock.append(min(plan_time, trajectory.duration))
     for q, v, a in _reference(trajectory.state(np.array(clock))[0], period)[1:]:

@@ -9,13 +9,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .interpolation import spline
-from .plan import Plan
+from .plan import GripperAction, Plan
 
 
 @dataclass(frozen=True)
 class GripperCommand:
     t: float  # s from the plan's start
     opening: float  # m
+    action: GripperAction | None = None  # its planned timing
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +39,8 @@ class PlanTrajectory:
         commands, opening = [], plan.waypoints[0].gripper if plan.waypoints else None
         for start, stage in zip(starts, plan.stages, strict=True):
             if opening is None or abs(stage.gripper - opening) > 1e-9:
-                commands.append(GripperCommand(float(start + stage.duration), stage.gripper))
+                commands.append(GripperCommand(float(start + stage.duration), stage.gripper,
+                                               stage.gripper_action))
                 opening = stage.gripper
         return cls(plan, starts, tuple(splines), tuple(commands))
 

@@ -117,9 +117,12 @@ def whole_run(arm, plan, tmp_path_factory):
         emulate.wait(timeout=10)
     wire = [json.loads(line) for line in (folder / "wire.jsonl").read_text().splitlines()]
     packets = [bytes.fromhex(w["raw"]) for w in wire]
-    gripper_writes = [int.from_bytes(raw[10:14], "little") for raw in packets
+    # Goal Position (116) alone, or written with the profile registers before it (108 on)
+    goal_at = {116: 10, 108: 18}
+    gripper_writes = [int.from_bytes(raw[start:start + 4], "little") for raw in packets
                       if raw[4] == arm.gripper.servo_id and raw[7] == WRITE
-                      and raw[8:10] == (116).to_bytes(2, "little")]
+                      and (start := goal_at.get(int.from_bytes(raw[8:10], "little")))
+                      and len(raw) >= start + 4 + 2]  # and the CRC after it
     goal_writes = sum(raw[7] == SYNC_WRITE for raw in packets)
     return summary, gripper_writes, goal_writes
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from ..servo import ServoDynamics, ServoParams
+from ..servo.gripper_motion import CURRENT_UNIT, TORQUE_PER_AMP
 from ..servo.profile import MAX_REGISTER, ProfileRegisters
 from ..servos import CENTER_TICK, TICKS_PER_TURN
 from . import control_table as table
@@ -19,6 +20,7 @@ from .packets import ERROR_ACCESS, ERROR_DATA_LENGTH, ERROR_DATA_RANGE
 RAD_PER_TICK = 2 * math.pi / TICKS_PER_TURN
 RAD_S2_PER_ACCELERATION_UNIT = 214.577 * 2 * math.pi / 3600  # 214.577 rev/min^2
 _EEPROM_END = 64  # addresses below Torque Enable are EEPROM
+CURRENT_LIMIT = 1193  # Present Current's range: the XM430-W350's Current Limit default
 
 
 def _velocity_based(distance: float, velocity_units: int, acceleration_units: int
@@ -97,6 +99,9 @@ class EmulatedServo:
         x, v = float(self.dynamics.x[0]), float(self.dynamics.v[0])
         self._store(table.item("present_position"), round(CENTER_TICK + x / RAD_PER_TICK))
         self._store(table.item("present_velocity"), round(v / table.RAD_S_PER_VELOCITY_UNIT))
+        current = float(self.dynamics.torque()[0]) / TORQUE_PER_AMP / CURRENT_UNIT
+        self._store(table.item("present_current"),
+                    max(-CURRENT_LIMIT, min(CURRENT_LIMIT, round(current))))
         profile = self.dynamics.profile
         ongoing = self._follows_goals() and t < profile.t0 + profile.span
         moving = ongoing or abs(v) > self.value("moving_threshold") * table.RAD_S_PER_VELOCITY_UNIT

@@ -25,7 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from ..arm import Arm
+from ..gripper import servo_angle_from_opening
+from ..scene import CUBE_SIZE
 from ..servo import ServoParams
+from ..servo.gripper_motion import contact_opening, gripper_params
 from ..servo.loads import joint_loads
 from ..servos import CENTER_TICK
 from .emulated_servo import EmulatedServo
@@ -77,13 +80,21 @@ class BusEmulator:
     record: str | Path | None = None  # a file to log every instruction packet to (JSON lines)
     # the arm the joint servos move: with it, gravity loads them as it loads the real arm
     arm: Arm | None = None
+    # m across what the gripper (`gripper_id`) closes on: its fingers stop on the faces and
+    # squeeze; None: they close on nothing
+    grip_width: float | None = CUBE_SIZE
+    gripper_id: int = 15
 
     def __post_init__(self):
         self.t0 = time.monotonic()
         # the servos in id order are the joints in order, for parameters given per joint
         self.servos = {i: EmulatedServo(i, 0.0, self.start_ticks.get(i, CENTER_TICK),
-                                        self.params.for_joint(k))
+                                        gripper_params(self.params) if i == self.gripper_id
+                                        else self.params.for_joint(k))
                        for k, i in enumerate(self.ids)}
+        if self.grip_width is not None and self.gripper_id in self.servos:
+            faces = servo_angle_from_opening(contact_opening(self.grip_width))
+            self.servos[self.gripper_id].dynamics.stop_above[0] = faces
         self.received: list[Received] = []
         self.motion_start: float | None = None  # first Goal Position with torque on
         self._pending = sorted(self.faults, key=lambda f: f.at)

@@ -27,12 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from ..arm import Arm
-from ..plan import Plan
-from ..servo import ServoParams
+from ..plan import GripperAction, Plan
+from ..servo import ProfileRegisters, ServoParams
 from ..servo.compensation import compensated, sag
 from ..servo.loads import joint_loads, plan_loads
 from ..servos import CENTER_TICK
 from ..streaming import StreamedPlan, StreamSettings, approach_stream, braking_stream, stream_plan
+from ..trajectory import GripperCommand
 from .bring_up import check_servos, configure_servos
 from .budget import CycleBudget
 from .errors import (
@@ -42,6 +43,7 @@ from .errors import (
     ExecutionFault,
     HardwareError,
 )
+from .gripper_watch import DONE, MISSED, GripperWatch
 from .port import open_port
 from .preflight import check_plan
 from .run_log import RunLogWriter
@@ -57,7 +59,7 @@ class _Segment:
 
     name: str
     stream: StreamedPlan
-    gripper: dict[int, float] = field(default_factory=dict)  # cycle -> opening (m)
+    gripper: dict[int, GripperCommand] = field(default_factory=dict)  # by cycle
     written: np.ndarray | None = None
 
     def goal_written(self, k: int) -> np.ndarray:
@@ -65,6 +67,7 @@ class _Segment:
 
 
 log = logging.getLogger(__name__)
+STILL_RAD = 1e-7  # goals closer than this from one cycle to the next are a hold
 EXPECTED_MARGIN_S = 0.1  # goals kept beyond the lead time, for reads that come late
 COMPENSATION_RAMP_S = 0.3  # the compensation eased in from the rest at the start
 
@@ -146,10 +149,12 @@ class Executor:
         gripper_at = {}
         for command in streamed.gripper:
             k = int(np.searchsorted(streamed.command.t, command.t - 1e-9))
-            gripper_at[min(k, len(streamed.command.t) - 1)] = command.opening
+            gripper_at[min(k, len(streamed.command.t) - 1)] = command
         segments.append(_Segment("plan", streamed, gripper_at, self._compensated(plan, streamed)))
 
-        self._gripper_goal = None
+        self._gripper: GripperWatch | None = None
+        self._gripper_opening: float | None = None
+        self._gripper_registers = self.settings.gripper_registers
         self.log = RunLogWriter(self.log_path)
         self.t0 = time.monotonic()
         self.log.header(plan=source, port=s.port, baud=s.baud_rate, period=s.period,
@@ -161,7 +166,7 @@ class Executor:
                         started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                         present=q_present.round(6).tolist())
         self._stats = {"jitter": [], "worst": 0.0, "worst_servo": None, "reads": 0,
-                       "cycles": 0}
+                       "cycles": 0, "written": {}}
         # (time, goals) written over the last lead time and a little more: what the tracking
         # check interpolates, every read (400 entries cost 0.1 ms a read, 17 0.02 ms); kept
         # by time, not by count, as late cycles go out back to back
@@ -238,36 +243,63 @@ class Executor:
 
     # -- the gripper ---------------------------------------------------------------------
 
-    def _command_gripper(self, opening: float):
+    def _command_gripper(self, opening: float, action: GripperAction | None = None):
         ticks = self.arm.gripper.ticks(opening)
+        start = self._gripper_opening
         if not self.settings.dry_run:
-            self.bus.write(self.gripper_id, "goal_position", ticks)
-        self._event("gripper", f"gripper to {opening * 1000:.1f} mm ({ticks} ticks)",
+            registers = self.settings.gripper_registers if action is None else \
+                ProfileRegisters(action.span_ms, action.acceleration_ms)
+            if registers != self._gripper_registers:  # its profile and goal in one write
+                self.bus.write_together(self.gripper_id, [
+                    ("profile_acceleration", registers.acceleration_ms),
+                    ("profile_velocity", registers.span_ms), ("goal_position", ticks)])
+                self._gripper_registers = registers
+            else:
+                self.bus.write(self.gripper_id, "goal_position", ticks)
+        what = f"a {action.kind}" if action is not None else "untimed"
+        self._event("gripper", f"gripper to {opening * 1000:.1f} mm ({ticks} ticks), {what}",
                     opening=opening, ticks=ticks)
-        self._gripper_goal = ticks
-        self._gripper_deadline = self._now() + self.settings.gripper_timeout
+        self._gripper_opening = opening
+        self._gripper = GripperWatch(self.arm.gripper, start if start is not None else opening,
+                                     opening, action, self._now(),
+                                     self.settings.gripper_tolerance)
 
     def _gripper_done(self, state: BusState) -> bool:
-        if self._gripper_goal is None or self.settings.dry_run:
+        watch = self._gripper
+        if watch is None or self.settings.dry_run:
             return True
         if self.gripper_id not in state.ids:  # read before the command went out
             return False
         k = state.ids.index(self.gripper_id)
-        there = abs(int(state.ticks[k]) - self._gripper_goal) <= self.settings.gripper_tolerance
-        if there or not state.moving[k]:  # at the goal, or stopped on what it holds
-            self._event("gripper_done", f"gripper finished at {int(state.ticks[k])} ticks",
-                        ticks=int(state.ticks[k]))
-            self._gripper_goal = None
+        ticks = int(state.ticks[k])
+        current = float(state.current[k]) if state.current is not None else 0.0
+        status = watch.status(ticks, current, bool(state.moving[k]))
+        now = self._now()
+        if status == MISSED:
+            raise _Stop("gripper", f"the grip did not hold: the fingers closed to "
+                                   f"{self.arm.gripper.opening_of_ticks(ticks) * 1000:.1f} mm, "
+                                   "past the faces of what they were to grasp")
+        if status == DONE:
+            late = now - watch.due
+            self._event("gripper_done", f"gripper done at {ticks} ticks, "
+                                        f"{now - watch.commanded_at:.3f} s after its command",
+                        ticks=ticks, current=current, behind_model_s=round(late, 4))
+            if watch.late_since is not None:
+                self._event("gripper_late", f"the gripper finished {late:.3f} s after the "
+                                            "plan has it done; the arm waited for it")
+            self._gripper = None
             return True
-        if self._now() > self._gripper_deadline:
-            raise _Stop("gripper", f"the gripper did not finish within "
-                                   f"{self.settings.gripper_timeout} s (at "
-                                   f"{int(state.ticks[k])} ticks, goal {self._gripper_goal})")
+        if now - watch.commanded_at > self.settings.gripper_timeout:
+            holds = "the grip did not hold" if watch.action is not None and \
+                watch.action.kind == "grasp" else "the gripper did not finish"
+            raise _Stop("gripper", f"{holds} within {self.settings.gripper_timeout} s (at "
+                                   f"{ticks} ticks and {current:.0f} current units, goal "
+                                   f"{watch.goal_ticks})")
         return False
 
     def _gripper_to(self, opening: float | None):
         """Before the motion: the gripper to the plan's first opening, waited for."""
-        self._gripper_goal = None
+        self._gripper = None
         if opening is None:
             return
         self._command_gripper(opening)
@@ -295,7 +327,7 @@ class Executor:
     def _read(self) -> BusState:
         """The joints' state, and the gripper's while it is moving (at 115200 Bd every
         servo's bytes count)."""
-        ids = self.ids if self._gripper_goal is not None else self.joint_ids
+        ids = self.ids if self._gripper is not None else self.joint_ids
         try:
             state = self.bus.read_state(ids)
         except CommunicationError as exc:
@@ -347,6 +379,7 @@ class Executor:
             self._write_goals(goal)
             write_s = time.monotonic() - written
             self._stats["cycles"] += 1
+            self._stats["written"].setdefault(segment.name, [written, written])[1] = written
             self._remember(written - self.t0, goals[k])
             self._last = (goal, stream.velocity[k], stream.acceleration[k])
             record = {"k": self._stats["cycles"], "phase": segment.name,
@@ -392,7 +425,8 @@ class Executor:
         arm must wait on these goals for the gripper to finish."""
         goals = segment.stream.command.goals
         if k in segment.gripper and k not in sent:
-            self._command_gripper(segment.gripper[k])
+            command = segment.gripper[k]
+            self._command_gripper(command.opening, command.action)
             sent.add(k)
         if self._stats["cycles"] % self.budget.read_every:
             return False
@@ -402,7 +436,11 @@ class Executor:
         self._check_state(state, record)
         waiting = not self._gripper_done(state)
         # the arm is about to move on: it waits for the gripper on the same goals
-        return waiting and k + 1 < len(goals) and bool(np.any(goals[k + 1] != goals[k]))
+        paused = waiting and k + 1 < len(goals) and bool(
+            np.max(np.abs(goals[k + 1] - goals[k])) > STILL_RAD)
+        if paused and self._gripper.late_since is None:
+            self._gripper.late_since = self._now()
+        return paused
 
     def _check_state(self, state: BusState, fields: dict):
         """What was read, into the cycle's log record; the tracking bound checked."""
@@ -519,6 +557,12 @@ class Executor:
         self.log.event(self._now(), "final", present=q.round(6).tolist())
         return float(np.max(np.abs(q - streamed.command.goals[-1])))
 
+    def _plan_seconds(self) -> float | None:
+        """s from the plan's first goal written to its last, and the period that one takes:
+        the whole task as the arm runs it (it trails its goals alike at both ends)."""
+        span = self._stats["written"].get("plan")
+        return None if span is None else span[1] - span[0] + self.settings.period
+
     def _summary(self, fault: _Stop | None, final: float | None) -> RunSummary:
         jitter = np.abs(np.array(self._stats["jitter"] or [0.0])) * 1000
         return RunSummary(
@@ -530,5 +574,6 @@ class Executor:
             jitter_p99_ms=float(np.percentile(jitter, 99)),
             late_cycles=int(np.sum(jitter > 500 * self.settings.period)),
             retries=self.retry_count, final_error_rad=final, events=tuple(self.events),
+            plan_s=self._plan_seconds(),
             fault=None if fault is None else fault.message,
             fault_kind=None if fault is None else fault.kind, dry_run=self.settings.dry_run)

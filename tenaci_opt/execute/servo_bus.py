@@ -28,6 +28,7 @@ class BusState:
     moving: np.ndarray  # (n,) bool
     velocity: np.ndarray  # (n,) rad/s
     ticks: np.ndarray  # (n,) Present Position
+    current: np.ndarray | None = None  # (n,) Present Current, in its units (2.69 mA)
 
 
 def _signed(value: int, size: int) -> int:
@@ -113,6 +114,19 @@ class ServoBus:
         self._transact(servo_id, f"writing {name} = {value}",
                        lambda: (None, *writer(self.port, servo_id, entry.address, raw)))
 
+    def write_together(self, servo_id: int, values: list[tuple[str, int]]):
+        """One Write of registers that lie next to each other in the control table, in
+        address order (one transaction for what would take several)."""
+        entries = [table.item(name) for name, _ in values]
+        for before, after in zip(entries, entries[1:], strict=False):
+            if before.address + before.size != after.address:
+                raise ValueError(f"{before.name} and {after.name} are not next to each other")
+        data = b"".join((int(value) & ((1 << (8 * e.size)) - 1)).to_bytes(e.size, "little")
+                        for e, (_, value) in zip(entries, values, strict=True))
+        what = ", ".join(f"{name} = {value}" for name, value in values)
+        self._transact(servo_id, f"writing {what}", lambda: (None, *self.packets.writeTxRx(
+            self.port, servo_id, entries[0].address, len(data), list(data))))
+
     def reboot(self, servo_id: int):
         self._transact(servo_id, "rebooting", lambda: (None, *self.packets.reboot(self.port,
                                                                                    servo_id)))
@@ -168,8 +182,11 @@ class ServoBus:
                              for _, data, _, _ in replies], float)
         ticks = np.array([int.from_bytes(data[10:14], "little", signed=True)
                           for _, data, _, _ in replies], np.int64)
+        current = np.array([int.from_bytes(data[4:6], "little", signed=True)
+                            for _, data, _, _ in replies], float)
         reply_t = np.array([t for *_, t in replies])
-        return BusState(ids, reply_t, moving, velocity * table.RAD_S_PER_VELOCITY_UNIT, ticks)
+        return BusState(ids, reply_t, moving, velocity * table.RAD_S_PER_VELOCITY_UNIT, ticks,
+                        current)
 
     def wait_still(self, ids: Sequence[int], timeout: float, interval: float
                    ) -> BusState | None:

@@ -24,6 +24,7 @@ class RunSummary:
     fault: str | None = None
     fault_kind: str | None = None
     dry_run: bool = False
+    plan_s: float | None = None  # s from the plan's first goal to its last: the whole task
 
     def lines(self) -> list[str]:
         status = "completed" if self.completed else f"STOPPED ({self.fault_kind})"
@@ -34,6 +35,8 @@ class RunSummary:
                 "worst tracking error: " + (
                     f"{self.worst_tracking_rad:.4f} rad (servo {self.worst_tracking_servo})"
                     if self.worst_tracking_servo is not None else "n/a")]
+        if self.plan_s is not None:
+            text.append(f"the plan ran {self.plan_s:.2f} s, from its first goal to its last")
         if self.final_error_rad is not None:
             text.append(f"final position off the plan's end: {self.final_error_rad:.4f} rad")
         text.append(f"retries: {self.retries}; events: {len(self.events)}")

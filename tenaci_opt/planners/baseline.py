@@ -12,6 +12,7 @@ class BaselinePlanner:
     name = "baseline"
     default_period = 0.05  # the reference's
     default_margin = 0.0  # it never promised one
+    gripper_style = "reference"  # full travel under the coursework's profile, waited for
 
     def plan(self, problem: PlanningProblem) -> Plan:
         stages = waypoints_to_stages(problem.arm, problem.waypoints, problem.period)

@@ -104,6 +104,9 @@ class ServoDynamics:
         self._dv = p.joint_values("max_acceleration", n) * p.step
         self._play = p.joint_values("backlash", n) / 2
         self.motor = self.x - self._lash_side() * self._play
+        # rad each joint cannot pass going up: what the gripper closes on (inf: nothing)
+        self.stop_above = np.full(n, np.inf)
+        self._drive = np.zeros(n)
 
     def retarget(self, t: float, goal, registers: ProfileRegisters, joints=None):
         self.profile = self.profile.retarget(t, np.asarray(goal, float), registers, joints)
@@ -120,6 +123,11 @@ class ServoDynamics:
     def sensed(self) -> np.ndarray:
         """The joint as the servo reads it: in whole encoder ticks, unless not quantised."""
         return np.round(self.x / TICK) * TICK if self.params.quantise else self.x
+
+    def torque(self) -> np.ndarray:
+        """N m the motors put out: their duty's share of the stall torque, less what their
+        speed takes (the torque-speed line), as the servo's current reads it."""
+        return self._stall * (self._drive - self.v) / self._speed
 
     def _lash_side(self) -> np.ndarray:
         return np.sign(self.load) * (np.abs(self.load) > LASH_TORQUE)
@@ -152,6 +160,12 @@ class ServoDynamics:
         # a held joint stays: its gears settle behind it instead
         self.motor = np.where(self.held, self.x - side * self._play, self.motor)
         self.x = np.where(self.held, self.x, moved)
+        self._drive = drive
+        blocked = self.x > self.stop_above
+        if blocked.any():  # against an object: the joint stands there and the motor pushes
+            self.x = np.minimum(self.x, self.stop_above)
+            self.motor = np.minimum(self.motor, self.stop_above + self._play)
+            self.v = np.where(blocked, np.minimum(self.v, 0.0), self.v)
 
     def _step_one(self, reference: float):
         """The same for one joint (a servo of the emulator) in floats: a few microseconds,
@@ -170,7 +184,10 @@ class ServoDynamics:
         else:
             motor += v * p.step
             x = motor + side * play if side else min(max(x, motor - play), motor + play)
-        self.x[0], self.v[0], self.motor[0] = x, v, motor
+        stop = float(self.stop_above[0])
+        if x > stop:  # against an object: the joint stands there and the motor pushes
+            x, motor, v = stop, min(motor, stop + play), min(v, 0.0)
+        self.x[0], self.v[0], self.motor[0], self._drive[0] = x, v, motor, drive
 
     def advance(self, t: float):
         """Integrate up to time t (to the last whole step before it)."""

@@ -10,6 +10,7 @@ from ..program.task_file import Task
 from ..scene import Scene
 from .clearance_check import check_clearance
 from .events import replay
+from .gripper_check import EXECUTOR_PERIOD, check_gripper
 from .limits_check import ORDERS, check_limits
 from .task_done import check_goals
 
@@ -24,14 +25,16 @@ def digests(plan: Plan, task: Task | None) -> dict[str, str]:
 
 def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
                 continuous: bool = True, robot_meshes: dict | None = None,
-                task: Task | None = None) -> Verification:
+                task: Task | None = None, period: float = EXECUTOR_PERIOD) -> Verification:
     """The verdict on `plan` for this arm (its limits) in this scene (the task's start), and,
     given its `task`, whether it does that task; `robot_meshes` replaces the built-in
-    collision boxes (`tenaci_opt.mesh_loader`)."""
+    collision boxes (`tenaci_opt.mesh_loader`); the gripper's holds are judged for an
+    executor streaming at `period`."""
     limits = check_limits(plan, arm.limits)
     replayed = replay(plan, arm, scene)
+    gripper, sweep = check_gripper(plan, replayed, period)
     clearance = check_clearance(plan, arm, scene, margin=margin, continuous=continuous,
-                                robot_meshes=robot_meshes, replayed=replayed)
+                                robot_meshes=robot_meshes, replayed=replayed, sweep=sweep)
     outcomes = check_goals(replayed, task_goals(task)) if task is not None else None
     worst_name = max(ORDERS, key=lambda n: limits[n]["ratio"])
     failures = [f"{n} {limits[n]['ratio']:.2f}x its limit" for n in ORDERS
@@ -52,6 +55,7 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
         failures.append(f"{len(with_itself)} self-contacts (deepest: {deepest['body']} "
                         f"{-deepest['distance_m'] * 1000:.1f} mm into {deepest['object']}, "
                         f"stage {deepest['stage']})")
+    failures += [f"gripper {problem}" for problem in gripper["problems"]]
     for fault in replayed.faults:
         failures.append(f"{fault.text()} (stage {fault.stage})")
     for outcome in outcomes or ():
@@ -63,6 +67,7 @@ def verify_plan(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
         "limits": limits,
         "worst_limit": {"name": worst_name, "ratio": limits[worst_name]["ratio"]},
         "clearance": clearance,
+        "gripper": gripper,
         "min_clearance_m": clearance["min_clearance"]["clearance_m"],
         "min_clearance_in_transit_m": clearance["min_clearance_in_transit"]["clearance_m"],
         "task": None if outcomes is None else {

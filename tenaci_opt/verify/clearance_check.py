@@ -11,7 +11,7 @@ pen writes on the board: it may touch it, never go into it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from ..plan import Plan
 from ..scene import Scene
 from ..self_collision import SELF_TOLERANCE, SelfCollision
 from .events import Replay, replay
+from .gripper_check import FingerSweep
 
 ROUNDING = 1e-9  # m: surfaces placed exactly against each other (a gripper on the board)
 MAX_LISTED = 50  # contacts listed in the report, one per (stage, kind, body, object)
@@ -37,16 +38,20 @@ class ClearanceSeries:
 
 def check_clearance(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
                     continuous: bool = True, robot_meshes: dict | None = None,
-                    replayed: Replay | None = None) -> dict:
+                    replayed: Replay | None = None, sweep: FingerSweep | None = None,
+                    only: frozenset[int] | None = None) -> dict:
     """The clearance report (goes into the plan's verification). `robot_meshes`: check the
-    arm with these meshes (body name -> trimesh) instead of the built-in boxes."""
+    arm with these meshes (body name -> trimesh) instead of the built-in boxes; `sweep`: the
+    openings the fingers pass through, stage by stage, checked as well; `only`: these stages
+    alone."""
     return clearance_with_series(plan, arm, scene, margin, continuous, robot_meshes,
-                                 replayed)[0]
+                                 replayed, sweep, only)[0]
 
 
 def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
                           continuous: bool = True, robot_meshes: dict | None = None,
-                          replayed: Replay | None = None) -> tuple[dict, ClearanceSeries]:
+                          replayed: Replay | None = None, sweep: FingerSweep | None = None,
+                          only: frozenset[int] | None = None) -> tuple[dict, ClearanceSeries]:
     replayed = replayed or replay(plan, arm, scene)
     contexts, events = replayed.contexts, replayed.events
     robot = robot_solids(robot_meshes)
@@ -69,50 +74,59 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
     self_collision = SelfCollision(arm)
     closest_self = {"distance_m": None, "stage": None, "time": None, "bodies": None}
     previous_q = None
-    for k, (stage, ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
-        key = tuple(id(o) for o in ctx.objects)
+    for k, (stage, stage_ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
+        if only is not None and k not in only:
+            series.append(np.full(len(stage.t), np.inf))
+            previous_q = stage.q[-1]
+            continue
+        key = tuple(id(o) for o in stage_ctx.objects)
         if key not in worlds:
-            worlds[key] = CollisionWorld(arm, ctx.objects, robot=robot)
+            worlds[key] = CollisionWorld(arm, stage_ctx.objects, robot=robot)
         world = worlds[key]
-        result = world.clearance(stage.q, ctx.opening, ctx.attachment,
-                                 contact_below=margin - ROUNDING, touching=ctx.touching)
-        series.append(result.distance)
-        at_site = _at_sites(arm.pose(stage.q)[:, :3], sites)
-        pen = ctx.attachment.body if (ctx.attachment is not None
-                                      and ctx.attachment.obj.kind == "pen") else None
-        # in transit, what the margin is about: not the pen on the paper
-        moving = result if pen is None else world.clearance(
-            stage.q, ctx.opening, ctx.attachment, frozenset({(pen, "floor")}),
-            touching=ctx.touching)
-        for summary, found in ((worst, result), (transit, moving)):
-            candidates = found.distance if summary is worst else np.where(at_site, np.inf,
-                                                                          found.distance)
-            i = int(np.argmin(candidates))
-            if candidates[i] < summary["clearance_m"]:
-                summary.update(clearance_m=float(candidates[i]), stage=k,
-                               time=float(stage.t[i]), body=found.body[i] or None,
-                               object=found.obj[i] or None)
-        for i, body, obj, distance in result.contacts:
-            touching_only = at_site[i] or (body == pen and obj == "floor")
-            if distance < -ROUNDING or not touching_only:
-                record("discrete", k, float(stage.t[i]), body, obj, distance)
-        # a stage's path begins where the last one ended
-        q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
-        times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
-        if continuous:
-            for contact in world.swept_contacts(q, ctx.opening, ctx.attachment,
-                                                touching=ctx.touching):
-                record("continuous", k, _time_at(times, contact.sample, contact.fraction),
-                       contact.body, contact.obj)
-        own = self_collision.check(q, ctx.opening, ctx.attachment, between=continuous)
-        for contact in own.contacts:
-            record("self", k, _time_at(times, contact.sample, contact.fraction), contact.body,
-                   contact.other, contact.distance)
-        if own.closest_pair is not None and (closest_self["distance_m"] is None
-                                             or own.closest < closest_self["distance_m"]):
-            closest_self.update(distance_m=own.closest, stage=k,
-                                time=_time_at(times, own.closest_sample, 0.0),
-                                bodies=list(own.closest_pair))
+        # the fingers stand on a carried object's faces; otherwise they may be moving
+        extra = sweep.openings[k] if sweep is not None and stage_ctx.attachment is None else ()
+        for n, opening in enumerate((stage_ctx.opening, *extra)):
+            ctx = replace(stage_ctx, opening=opening)
+            result = world.clearance(stage.q, ctx.opening, ctx.attachment,
+                                     contact_below=margin - ROUNDING, touching=ctx.touching)
+            if n == 0:
+                series.append(result.distance)
+            at_site = _at_sites(arm.pose(stage.q)[:, :3], sites)
+            pen = ctx.attachment.body if (ctx.attachment is not None
+                                          and ctx.attachment.obj.kind == "pen") else None
+            # in transit, what the margin is about: not the pen on the paper
+            moving = result if pen is None else world.clearance(
+                stage.q, ctx.opening, ctx.attachment, frozenset({(pen, "floor")}),
+                touching=ctx.touching)
+            for summary, found in ((worst, result), (transit, moving)):
+                candidates = found.distance if summary is worst else np.where(at_site, np.inf,
+                                                                              found.distance)
+                i = int(np.argmin(candidates))
+                if candidates[i] < summary["clearance_m"]:
+                    summary.update(clearance_m=float(candidates[i]), stage=k,
+                                   time=float(stage.t[i]), body=found.body[i] or None,
+                                   object=found.obj[i] or None)
+            for i, body, obj, distance in result.contacts:
+                touching_only = at_site[i] or (body == pen and obj == "floor")
+                if distance < -ROUNDING or not touching_only:
+                    record("discrete", k, float(stage.t[i]), body, obj, distance)
+            # a stage's path begins where the last one ended
+            q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
+            times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
+            if continuous:
+                for contact in world.swept_contacts(q, ctx.opening, ctx.attachment,
+                                                    touching=ctx.touching):
+                    record("continuous", k, _time_at(times, contact.sample, contact.fraction),
+                           contact.body, contact.obj)
+            own = self_collision.check(q, ctx.opening, ctx.attachment, between=continuous)
+            for contact in own.contacts:
+                record("self", k, _time_at(times, contact.sample, contact.fraction),
+                       contact.body, contact.other, contact.distance)
+            if own.closest_pair is not None and (closest_self["distance_m"] is None
+                                                 or own.closest < closest_self["distance_m"]):
+                closest_self.update(distance_m=own.closest, stage=k,
+                                    time=_time_at(times, own.closest_sample, 0.0),
+                                    bodies=list(own.closest_pair))
         previous_q = stage.q[-1]
     for summary in (worst, transit):
         if not np.isfinite(summary["clearance_m"]):

@@ -56,6 +56,7 @@ class GripperEvent:
     stage: int
     kind: str  # "grasp", "release", "close on nothing"
     obj: str
+    width: float | None = None  # m across the object between the pads
 
     def to_dict(self) -> dict:
         return {"stage": self.stage, "event": self.kind, "object": self.obj}
@@ -209,14 +210,18 @@ def red_face(position: np.ndarray, direction: np.ndarray) -> str:
     return best if float(names[best] @ direction) > math.cos(math.radians(30)) else "side"
 
 
+def held_width(attachment: Attachment) -> float:
+    """m across the carried object between the finger pads (along the fingers' axis)."""
+    return 2 * max(float(np.abs((attachment.T_link5_object @ p.pose)[1, :3]) @ p.half_extents)
+                   for p in attachment.obj.primitives)
+
+
 def held_opening(opening: float, attachment: Attachment | None) -> float:
     """The fingers' opening with `attachment` between them: a command to close further only
     squeezes it, the fingers stay on its faces."""
     if attachment is None:
         return opening
-    half_width = max(float(np.abs((attachment.T_link5_object @ p.pose)[1, :3]) @ p.half_extents)
-                     for p in attachment.obj.primitives)
-    return max(opening, opening_touching(half_width))
+    return max(opening, opening_touching(held_width(attachment) / 2))
 
 
 def replay(plan: Plan, arm: Arm, scene: Scene) -> Replay:
@@ -241,7 +246,7 @@ def replay(plan: Plan, arm: Arm, scene: Scene) -> Replay:
                 below = supports(obj, objects.values())
                 carried = Attachment(obj, np.linalg.inv(link5) @ obj.pose)
                 del objects[obj.name]
-                events.append(GripperEvent(k, "grasp", obj.name))
+                events.append(GripperEvent(k, "grasp", obj.name, held_width(carried)))
                 pairs |= _contact_pairs(obj.name, carried.body, below)
             else:
                 events.append(GripperEvent(k, "close on nothing", ""))
@@ -253,7 +258,7 @@ def replay(plan: Plan, arm: Arm, scene: Scene) -> Replay:
                 red[placed.name] = turn @ at[:3, :3] @ carried.obj.pose[:3, :3].T @ red[
                     placed.name]
             objects[placed.name] = placed
-            events.append(GripperEvent(k, "release", placed.name))
+            events.append(GripperEvent(k, "release", placed.name, held_width(carried)))
             pairs |= _contact_pairs(placed.name, carried.body, supports(placed,
                                                                        objects.values()))
             carried = None

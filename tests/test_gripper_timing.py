@@ -1,0 +1,215 @@
+"""The gripper's actions planned, checked and run: the servo model's fingers on a cube, the
+plan's timing of each action, the verification of the partial openings, and the whole task
+taking on the emulator the time its plan says."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tenaci_opt.bus.emulator_process import EmulatorProcess
+from tenaci_opt.execute.errors import ExecutionFault
+from tenaci_opt.execute.executor import Executor, ExecutorSettings
+from tenaci_opt.execute.run_log import load_run_log
+from tenaci_opt.plan import GripperAction
+from tenaci_opt.plan_io import load_plan, save_plan
+from tenaci_opt.planners.gripper_schedule import (
+    _scheduled,
+    clear_opening,
+    pregrasp_opening,
+    schedule_gripper,
+)
+from tenaci_opt.scene import CUBE_SIZE
+from tenaci_opt.servo import ProfileRegisters
+from tenaci_opt.servo.gripper_motion import (
+    GRIP_SHARE,
+    GripperMove,
+    contact_opening,
+    done_time,
+    fast_registers,
+    simulate_gripper,
+    squeeze_current,
+)
+from tenaci_opt.verify import verify_plan
+from tenaci_opt.verify.events import replay
+
+from .conftest import REPO
+
+TASK_2A = REPO / "tasks" / "2a-demo-day.toml"
+TASK_2C = REPO / "tasks" / "2c-demo-day.toml"
+OPEN, HOLD = 0.007279, -0.009129  # the reference's open and hold_cube, m per finger
+
+
+def test_a_closing_stops_on_the_cube_and_squeezes_it(arm):
+    move = GripperMove(OPEN, HOLD, ProfileRegisters(200, 50), CUBE_SIZE)
+    response = simulate_gripper(move, duration=1.0)
+    faces = contact_opening(CUBE_SIZE)
+    tick = 0.0000183  # m of opening per tick, about
+    assert response.opening.min() >= faces - tick
+    assert abs(response.opening[-1] - faces) <= tick
+    # at rest on the faces, the current is the loop's squeeze: here the servo's stall
+    assert response.current[-1] == pytest.approx(squeeze_current(move), rel=1e-6)
+    assert squeeze_current(move) == pytest.approx(4.1 / (4.1 / 2.3) / 0.00269, rel=1e-3)
+    nothing = simulate_gripper(replace(move, width=None), duration=1.0)
+    assert nothing.opening[-1] == pytest.approx(HOLD, abs=tick)
+
+
+def test_a_grasp_is_done_once_the_grip_holds():
+    move = GripperMove(OPEN, HOLD, ProfileRegisters(200, 50), CUBE_SIZE)
+    seconds = done_time("grasp", move, contact_opening(CUBE_SIZE))
+    response = simulate_gripper(move)
+    k = int(round(seconds / 0.001))
+    assert response.current[k] >= GRIP_SHARE * squeeze_current(move)
+    assert response.current[k - 5] < GRIP_SHARE * squeeze_current(move)
+
+
+def test_the_fast_profile_is_quicker_and_the_servo_keeps_up():
+    start, goal = pregrasp_opening(CUBE_SIZE), contact_opening(CUBE_SIZE) - 0.001
+    fast = fast_registers(start, goal)
+    reference = GripperMove(OPEN, HOLD, ProfileRegisters(200, 50), CUBE_SIZE)
+    quick = GripperMove(start, goal, fast, CUBE_SIZE)
+    assert done_time("grasp", quick, contact_opening(CUBE_SIZE)) < 0.5 * done_time(
+        "grasp", reference, contact_opening(CUBE_SIZE))
+    # the servo follows the profile: its fingers trail the reference by the loop's lag only
+    free = simulate_gripper(replace(quick, width=None))
+    assert free.opening[-1] == pytest.approx(goal, abs=2e-5)
+
+
+@pytest.fixture(scope="module")
+def plan_2a(planned):
+    return planned(TASK_2A, "optimised").plan
+
+
+def test_the_plan_times_every_gripper_action(plan_2a):
+    actions = [s.gripper_action for s in plan_2a.stages if s.gripper_action is not None]
+    assert [a.kind for a in actions] == ["grasp", "release"] * 4
+    releases = [a for a in actions if a.kind == "release"]
+    assert all(a.done == pytest.approx(clear_opening(CUBE_SIZE)) for a in releases)
+    # a grasp closes from just wider than the cube and its play, not from open
+    grasps = [k for k, s in enumerate(plan_2a.stages)
+              if s.gripper_action is not None and s.gripper_action.kind == "grasp"]
+    before = [plan_2a.stages[k - 1].gripper if k else plan_2a.waypoints[0].gripper
+              for k in grasps]
+    assert before == pytest.approx([pregrasp_opening(CUBE_SIZE)] * 4)
+    assert plan_2a.whole_time == pytest.approx(
+        plan_2a.duration + sum(a.hold_s for a in actions))
+    assert plan_2a.verification.details["gripper"]["passed"]
+
+
+def test_the_plan_file_keeps_the_timing(plan_2a, tmp_path):
+    again = load_plan(save_plan(plan_2a, tmp_path / "plan.json"))
+    assert [s.gripper_action for s in again.stages] == [s.gripper_action
+                                                        for s in plan_2a.stages]
+    assert again.whole_time == pytest.approx(plan_2a.whole_time)
+
+
+def test_a_hold_shorter_than_the_gripper_fails_verification(plan_2a, arm, planned):
+    scene = planned(TASK_2A, "optimised").scene
+    k = next(k for k, s in enumerate(plan_2a.stages) if s.gripper_action is not None
+             and s.gripper_action.kind == "release")
+    action = plan_2a.stages[k].gripper_action
+    short = replace(action, hold_s=round(action.hold_s - 0.05, 3))
+    edited = replace(plan_2a, stages=tuple(replace(s, gripper_action=short) if i == k else s
+                                           for i, s in enumerate(plan_2a.stages)))
+    verdict = verify_plan(edited, arm, scene, margin=0.005)
+    assert not verdict.passed and f"gripper stage {k}" in verdict.summary
+    # and a release that lets the arm go with the pads still on the cube
+    on_faces = replace(action, done=contact_opening(CUBE_SIZE))
+    edited = replace(plan_2a, stages=tuple(replace(s, gripper_action=on_faces) if i == k
+                                           else s for i, s in enumerate(plan_2a.stages)))
+    verdict = verify_plan(edited, arm, scene, margin=0.005)
+    assert not verdict.passed and "not clear" in verdict.summary
+
+
+def test_the_verification_checks_the_fingers_as_they_open(arm, planned):
+    """On the stack, the optimiser's retreat from cube 2 turns the fingers: opening only as
+    far as the next grasp needs, they would catch it. The verification sees that at the
+    openings the fingers pass through; the schedule then opens that release fully first."""
+    task = planned(TASK_2C, "optimised")
+    plan = task.plan
+    assert plan.verification.passed
+    assert plan.settings["gripper"]["program_openings"]
+    events = replay(plan, arm, task.scene).events
+    narrow = _scheduled(plan, arm, events, "fast", set(), 0.01, plan.settings["gripper"][
+        "lead_s"], None)
+    verdict = verify_plan(narrow, arm, task.scene, margin=0.005)
+    assert not verdict.passed
+    touching = [c for c in verdict.details["clearance"]["collisions"]
+                if c["body"].startswith("finger")]
+    assert touching and {c["object"] for c in touching} <= {"cube 1", "cube 2", "cube 3"}
+    sweeps = [a for a in verdict.details["gripper"]["actions"] if a.get("kind") == "release"]
+    assert sweeps and all(not a.get("problems") for a in sweeps)
+
+
+def _run(arm, plan, tmp_path, **emulated):
+    emulated.setdefault("arm", arm)
+    q = plan.stages[0].q[0]
+    ticks = dict(zip(arm.servos.joint_ids, arm.servos.to_ticks(q).tolist(), strict=True))
+    ticks[arm.gripper.servo_id] = arm.gripper.ticks(plan.waypoints[0].gripper)
+    with EmulatorProcess(start_ticks=ticks, **emulated) as emulator:
+        settings = ExecutorSettings(port=emulator.path, allow_unverified=True, retries=6,
+                                    gripper_timeout=1.0)
+        executor = Executor(arm, settings, tmp_path / "run.log")
+        return executor.run(plan)
+
+
+def test_the_executor_lifts_once_the_grip_holds(arm, plan_2a, tmp_path):
+    grasp = replace(plan_2a, stages=plan_2a.stages[:2])
+    summary = _run(arm, grasp, tmp_path)
+    assert summary.completed
+    log = load_run_log(summary.log_path)
+    events = [e for e in log.events if e["event"] in ("gripper", "gripper_done")]
+    k = next(i for i, e in enumerate(events) if e["event"] == "gripper"
+             and e["text"].endswith("a grasp"))
+    held = events[k + 1]
+    assert held["event"] == "gripper_done"
+    assert held["current"] >= GRIP_SHARE * squeeze_current(GripperMove(
+        pregrasp_opening(CUBE_SIZE), grasp.stages[0].gripper, ProfileRegisters(100, 20),
+        CUBE_SIZE))
+    # the goals stood on the grasp until the grip held, and moved on after it
+    at_grasp = np.array(grasp.stages[0].q[-1])
+    plan_cycles = [c for c in log.cycles if c["phase"] == "plan"]
+    before = [c for c in plan_cycles if events[k]["t"] <= c["t"] <= held["t"]]
+    after = [c for c in plan_cycles if c["t"] > held["t"]]
+    assert before and all(np.allclose(c["meant"], at_grasp, atol=1e-6) for c in before)
+    assert any(not np.allclose(c["meant"], at_grasp, atol=1e-4) for c in after)
+
+
+def test_the_executor_stops_on_a_grip_that_does_not_hold(arm, plan_2a, tmp_path):
+    grasp = replace(plan_2a, stages=plan_2a.stages[:2])
+    with pytest.raises(ExecutionFault, match="the grip did not hold: the fingers closed"):
+        _run(arm, grasp, tmp_path, grip_width=None)  # nothing between the fingers
+
+
+def test_the_executor_times_out_on_a_grip_that_never_comes(arm, plan_2a, tmp_path):
+    grasp = replace(plan_2a, stages=plan_2a.stages[:2])
+    # something wider than the cube: the fingers stop short of where the grip would hold
+    with pytest.raises(ExecutionFault, match="the grip did not hold within 1.0 s"):
+        _run(arm, grasp, tmp_path, grip_width=CUBE_SIZE + 0.003)
+
+
+def test_the_whole_task_takes_the_time_its_plan_says(arm, plan_2a, tmp_path):
+    summary = _run(arm, plan_2a, tmp_path)
+    assert summary.completed
+    assert summary.plan_s == pytest.approx(plan_2a.whole_time, rel=0.02)
+    late = [e for e in summary.events if "after the plan has it done" in e]
+    assert len(late) <= 1, late
+    # the motion time alone would be far off
+    assert abs(plan_2a.duration / summary.plan_s - 1) > 0.1
+
+
+def test_a_plan_with_no_timing_still_runs(arm, plan_2a, tmp_path):
+    """A plan from elsewhere, its gripper untimed: the executor waits for each command."""
+    untimed = replace(plan_2a, stages=tuple(replace(s, gripper_action=None)
+                                            for s in plan_2a.stages[:2]))
+    assert isinstance(plan_2a.stages[0].gripper_action, GripperAction)
+    summary = _run(arm, untimed, tmp_path)
+    assert summary.completed and np.isfinite(summary.plan_s)
+
+
+def test_the_baseline_keeps_the_reference_gripper(planned, arm):
+    task = planned(TASK_2A, "baseline")
+    actions = [s.gripper_action for s in task.plan.stages if s.gripper_action is not None]
+    assert {(a.span_ms, a.acceleration_ms) for a in actions} == {(200, 50)}
+    assert [s.gripper for s in task.plan.stages] == [
+        s.gripper for s in schedule_gripper(task.plan, arm, task.scene, "reference").stages]
