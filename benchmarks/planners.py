@@ -183,10 +183,16 @@ def main() -> None:
     # each solve's time on its own: two at once share the cores' caches and run slower each
     one_at_a_time = OptimisedPlanner(OptimiserSettings(threads=1))
 
-    print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'transit mm':>12}"
-          f"{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}{'fallbk':>7}"
-          f"{'vs bound med/max':>18}{'jerk cost':>10}")
+    from tenaci_opt.optimise.solve import VELOCITY_SHARE
+
+    # the same bound with the velocity the plans keep to (a share of the arm's: the servos'
+    # headroom under load)
+    kept = replace(arm.limits, velocity=tuple(v * VELOCITY_SHARE for v in arm.limits.velocity))
+    print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'whole s':>13}{'ratio':>7}"
+          f"{'transit mm':>12}{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}"
+          f"{'fallbk':>7}{'vs bound med/max':>18}{'jerk cost':>10}")
     all_solves, all_ratios, all_jerk_costs, exact_ratios, all_iterations = [], [], [], [], []
+    kept_ratios = []
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
@@ -205,6 +211,8 @@ def main() -> None:
             ruckig = ruckig_duration(stage.q[0], stage.q[-1], arm.limits)
             bound = float(np.fmax(toppra, ruckig))
             ratios.append(stage.duration / bound)
+            kept_ratios.append(stage.duration / float(np.fmax(
+                toppra_duration(stage.q, kept), ruckig_duration(stage.q[0], stage.q[-1], kept))))
             if not toppra > ruckig:  # the bound is ruckig's exact jerk-limited optimum
                 exact_ratios.append(stage.duration / bound)
             jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits, ruckig))
@@ -222,10 +230,14 @@ def main() -> None:
         solve = (f"{np.median(solves):.0f}/{np.percentile(solves, 95):.0f}" if solves else "-")
         bound_text = (f"{np.median(ratios):.2f}/{np.max(ratios):.2f}" if ratios else "-")
         fallbacks = optimised.plan.settings["optimiser"]["fallbacks"]
+        whole = f"{scaled.plan.whole_time:.2f}/{optimised.plan.whole_time:.2f}"
         print(f"{path.stem:<26}{scaled.plan.duration:>9.2f}{optimised.plan.duration:>9.2f}"
-              f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{transit:>12}"
+              f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{whole:>13}"
+              f"{optimised.plan.whole_time / scaled.plan.whole_time:>7.2f}{transit:>12}"
               f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}"
               f"{np.nanmedian(jerk_costs) if jerk_costs else np.nan:>10.3f}")
+    print("whole s: the whole task as planned (motions and the holds for the gripper, the "
+          "same gripper model for both), baseline-scaled/optimised, and their ratio;")
     print("transit mm: minimum FCL clearance away from the grasp and release legs (where the "
           "5 mm margin applies), baseline-scaled / optimised;\nanywhere mm: including those "
           "legs and the stops the task fixed;\njerk cost: median over the motions of ruckig's "
@@ -236,6 +248,8 @@ def main() -> None:
               f"lower bound median {np.median(all_ratios):.3f} (goal 1.05); the jerk bound "
               f"lengthens ruckig's own optimum between the same ends by a median "
               f"{np.nanmedian(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "
+              f"against the bound at the velocity the plans keep to ({VELOCITY_SHARE} of the "
+              f"arm's) the median is {np.median(kept_ratios):.3f}; "
               f"on the {len(exact_ratios)} of {len(all_ratios)} motions where ruckig's term "
               f"is the larger (an exact jerk-limited optimum, though of a path without the "
               f"legs) the median is {np.median(exact_ratios):.3f}\n")

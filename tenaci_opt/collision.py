@@ -170,6 +170,15 @@ class SweptContact:
     obj: str
 
 
+def opening_between(opening, segment: np.ndarray, fraction: np.ndarray):
+    """The gripper's opening `fraction` of the way along each `segment` (from its set-point
+    to the next): one opening for all, or one per set-point, in between linearly."""
+    if np.ndim(opening) == 0:
+        return opening
+    opening = np.asarray(opening, float)
+    return opening[segment] + fraction * (opening[segment + 1] - opening[segment])
+
+
 class CollisionWorld:
     """The floor, the fixed base and a set of scene objects, against the moving arm."""
 
@@ -307,7 +316,11 @@ class CollisionWorld:
             sub_qa = qa[owner] + u0[:, None] * step
             sub_qb = qa[owner] + u1[:, None] * step
             interior = np.flatnonzero(index < pieces[owner] - 1)  # new points to measure
-            point_solids, point_poses = self.solid_poses(sub_qb[interior], opening, attachment)
+            span = (t1 - t0)[owner]
+            sub_t0, sub_t1 = t0[owner] + u0 * span, t0[owner] + u1 * span
+            point_solids, point_poses = self.solid_poses(
+                sub_qb[interior], opening_between(opening, pair[owner[interior], 0],
+                                                   sub_t1[interior]), attachment)
             measured = self._pair_distances(point_solids, point_poses, [
                 (n, pair[owner[j], 1], pair[owner[j], 2]) for n, j in enumerate(interior)]
             ) + slack[owner[interior]]
@@ -317,8 +330,6 @@ class CollisionWorld:
             sub_da[index == 0] = da[owner[index == 0]]
             later = np.flatnonzero(index > 0)
             sub_da[later] = sub_db[later - 1]
-            span = (t1 - t0)[owner]
-            sub_t0, sub_t1 = t0[owner] + u0 * span, t0[owner] + u1 * span
             for n, j in enumerate(interior):
                 if measured[n] <= 0:
                     k, s_index, st_index = (int(v) for v in pair[owner[j]])

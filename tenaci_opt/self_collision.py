@@ -23,7 +23,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from .arm import Arm
-from .collision import CONTACT_TOLERANCE, LEVER, Attachment
+from .collision import CONTACT_TOLERANCE, LEVER, Attachment, opening_between
 from .errors import TenaciError
 from .robot_geometry import BODY_NAMES, body_frames
 from .shapes import Primitive
@@ -211,10 +211,11 @@ class SelfCollision:
         self.arm = arm
         self.surfaces = surfaces if surfaces is not None else link_surfaces()
 
-    def check(self, q: np.ndarray, opening: float, attachment: Attachment | None = None,
+    def check(self, q: np.ndarray, opening, attachment: Attachment | None = None,
               between: bool = True) -> SelfCheck:
         """Contacts along the joint path q (n, 4), at its set-points and, `between` them, with
-        the joints moving linearly from one to the next (as the servos do over a short step)."""
+        the joints moving linearly from one to the next (as the servos do over a short step);
+        `opening` one for all, or one per set-point (n,)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         bodies = dict(self.surfaces)
         pairs = list(SELF_PAIRS)
@@ -273,7 +274,8 @@ class SelfCollision:
             at = q[k] + edges[inner, None] * (q[k + 1] - q[k])
             measured = np.empty(owner.size)
             measured[index == 0] = d0[owner[index == 0]]
-            measured[inner] = self.distances(a, b, body_frames(self.arm, at, opening).frames)
+            between = opening_between(opening, k, edges[inner])
+            measured[inner] = self.distances(a, b, body_frames(self.arm, at, between).frames)
             found += [(int(k[n]), float(edges[i]), float(measured[i]))
                       for n, i in enumerate(inner) if measured[i] < -SELF_TOLERANCE]
             ends = np.append(measured[1:], 0.0)

@@ -47,7 +47,7 @@ def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobR
         plan_json = json.dumps(plan_to_dict(plan), indent=1, allow_nan=False) + "\n"
         clearance = plan.verification.details.get("clearance", {}).get("min_clearance", {})
         row = Row(name, kind, planner, "ok" if plan.verification.passed else "verify-failed",
-                  duration_s=round(plan.duration, 6),
+                  duration_s=round(plan.duration, 6), whole_s=round(plan.whole_time, 6),
                   min_clearance_m=clearance.get("clearance_m"),
                   plan_seconds=round(time.perf_counter() - started, 3),
                   error="" if plan.verification.passed else plan.verification.summary,

@@ -25,6 +25,7 @@ class Row:
     planner: str
     status: str  # one of STATUSES
     duration_s: float | None = None  # the plan's motion time
+    whole_s: float | None = None  # and its whole task: the motions and the gripper's holds
     min_clearance_m: float | None = None
     plan_seconds: float | None = None  # wall time of planning and verification
     error: str = ""
@@ -77,7 +78,8 @@ def _quantiles(values: list[float], scale: float, unit: str) -> str:
 
 
 def summary_table(rows: list[Row]) -> str:
-    """Success rate, and the distributions of motion time and clearance, per planner."""
+    """Success rate, and the distributions of motion and whole-task time and clearance, per
+    planner."""
     lines = []
     for planner in sorted({r.planner for r in rows}):
         mine = [r for r in rows if r.planner == planner]
@@ -86,6 +88,8 @@ def summary_table(rows: list[Row]) -> str:
         lines.append(f"{planner}: {len(ok)} of {len(mine)} ok ({100 * len(ok) / len(mine):.0f}%)"
                      + "".join(f", {n} {s}" for s, n in statuses.items() if n and s != "ok"))
         lines.append("  motion time: " + _quantiles([r.duration_s for r in ok], 1.0, "s"))
+        lines.append("  whole task: " + _quantiles(
+            [r.whole_s for r in ok if r.whole_s is not None], 1.0, "s"))
         lines.append("  min clearance: " + _quantiles(
             [r.min_clearance_m for r in ok if r.min_clearance_m is not None], 1000.0, "mm"))
         lines.append("  planning time: " + _quantiles(

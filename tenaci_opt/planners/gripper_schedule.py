@@ -109,22 +109,29 @@ def schedule_gripper(plan: Plan, arm: Arm, scene: Scene, style: str = "fast",
         raise InvalidInputError(f"gripper style {style!r}: allowed {list(STYLES)}")
     events = replay(plan, arm, scene).events
     lead = stream_lead(period, params)
-    wide: set[int] = set()
-    while True:
-        scheduled = _scheduled(plan, arm, events, style, wide, period, lead, params)
-        if style != "fast":
-            return scheduled
-        stretches = _stretches(plan, events)
-        narrow = frozenset(k for k, s in enumerate(stretches) if s not in wide)
-        replayed = replay(scheduled, arm, scene)
-        sweep = check_gripper(scheduled, replayed, period, params)[1]
-        found = check_clearance(scheduled, arm, scene, margin,
-                                replayed=replayed, sweep=sweep, only=narrow)
-        touched = {stretches[c["stage"]] for c in found["collisions"]
-                   if c["body"] in GRIPPER_BODIES} - wide
-        if not touched:
-            return scheduled
-        wide |= touched
+    narrow = _scheduled(plan, arm, events, style, set(), period, lead, params)
+    if style != "fast":
+        return narrow
+    # one check settles it: a stretch's opening changes nothing in the others
+    stretches = _stretches(plan, events)
+    replayed = replay(narrow, arm, scene)
+    sweep = check_gripper(narrow, replayed, period, params)[1]
+    found = check_clearance(narrow, arm, scene, margin, replayed=replayed, sweep=sweep,
+                            only=frozenset(k for k, s in enumerate(stretches)
+                                           if _in_stretch(plan, events, k)))
+    wide = {stretches[c["stage"]] for c in found["collisions"] if c["body"] in GRIPPER_BODIES}
+    return narrow if not wide else _scheduled(plan, arm, events, style, wide, period, lead,
+                                              params)
+
+
+def _in_stretch(plan: Plan, events, k: int) -> bool:
+    """Whether stage k moves with the fingers at a stretch's opening: not carrying."""
+    carried = False
+    for e in sorted(events, key=lambda e: e.stage):
+        if e.stage >= k:
+            break
+        carried = e.kind == "grasp"
+    return not carried
 
 
 def _stretches(plan: Plan, events) -> list[int]:

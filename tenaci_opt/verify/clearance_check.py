@@ -83,50 +83,52 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         if key not in worlds:
             worlds[key] = CollisionWorld(arm, stage_ctx.objects, robot=robot)
         world = worlds[key]
-        # the fingers stand on a carried object's faces; otherwise they may be moving
-        extra = sweep.openings[k] if sweep is not None and stage_ctx.attachment is None else ()
-        for n, opening in enumerate((stage_ctx.opening, *extra)):
-            ctx = replace(stage_ctx, opening=opening)
-            result = world.clearance(stage.q, ctx.opening, ctx.attachment,
-                                     contact_below=margin - ROUNDING, touching=ctx.touching)
-            if n == 0:
-                series.append(result.distance)
-            at_site = _at_sites(arm.pose(stage.q)[:, :3], sites)
-            pen = ctx.attachment.body if (ctx.attachment is not None
-                                          and ctx.attachment.obj.kind == "pen") else None
-            # in transit, what the margin is about: not the pen on the paper
-            moving = result if pen is None else world.clearance(
-                stage.q, ctx.opening, ctx.attachment, frozenset({(pen, "floor")}),
-                touching=ctx.touching)
-            for summary, found in ((worst, result), (transit, moving)):
-                candidates = found.distance if summary is worst else np.where(at_site, np.inf,
-                                                                              found.distance)
-                i = int(np.argmin(candidates))
-                if candidates[i] < summary["clearance_m"]:
-                    summary.update(clearance_m=float(candidates[i]), stage=k,
-                                   time=float(stage.t[i]), body=found.body[i] or None,
-                                   object=found.obj[i] or None)
-            for i, body, obj, distance in result.contacts:
-                touching_only = at_site[i] or (body == pen and obj == "floor")
-                if distance < -ROUNDING or not touching_only:
-                    record("discrete", k, float(stage.t[i]), body, obj, distance)
-            # a stage's path begins where the last one ended
-            q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
-            times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
-            if continuous:
-                for contact in world.swept_contacts(q, ctx.opening, ctx.attachment,
-                                                    touching=ctx.touching):
-                    record("continuous", k, _time_at(times, contact.sample, contact.fraction),
-                           contact.body, contact.obj)
-            own = self_collision.check(q, ctx.opening, ctx.attachment, between=continuous)
-            for contact in own.contacts:
-                record("self", k, _time_at(times, contact.sample, contact.fraction),
-                       contact.body, contact.other, contact.distance)
-            if own.closest_pair is not None and (closest_self["distance_m"] is None
-                                                 or own.closest < closest_self["distance_m"]):
-                closest_self.update(distance_m=own.closest, stage=k,
-                                    time=_time_at(times, own.closest_sample, 0.0),
-                                    bodies=list(own.closest_pair))
+        # the fingers stand on a carried object's faces; otherwise they may be moving: then
+        # their opening at each set-point, and along the path the stage's start first
+        fingers = sweep.openings[k] if sweep is not None and stage_ctx.attachment is None \
+            else None
+        ctx = stage_ctx if fingers is None else replace(stage_ctx, opening=fingers[1:])
+        path_opening = ctx.opening if fingers is None else (
+            fingers if previous_q is not None else fingers[1:])
+        result = world.clearance(stage.q, ctx.opening, ctx.attachment,
+                                 contact_below=margin - ROUNDING, touching=ctx.touching)
+        series.append(result.distance)
+        at_site = _at_sites(arm.pose(stage.q)[:, :3], sites)
+        pen = ctx.attachment.body if (ctx.attachment is not None
+                                      and ctx.attachment.obj.kind == "pen") else None
+        # in transit, what the margin is about: not the pen on the paper
+        moving = result if pen is None else world.clearance(
+            stage.q, ctx.opening, ctx.attachment, frozenset({(pen, "floor")}),
+            touching=ctx.touching)
+        for summary, found in ((worst, result), (transit, moving)):
+            candidates = found.distance if summary is worst else np.where(at_site, np.inf,
+                                                                          found.distance)
+            i = int(np.argmin(candidates))
+            if candidates[i] < summary["clearance_m"]:
+                summary.update(clearance_m=float(candidates[i]), stage=k,
+                               time=float(stage.t[i]), body=found.body[i] or None,
+                               object=found.obj[i] or None)
+        for i, body, obj, distance in result.contacts:
+            touching_only = at_site[i] or (body == pen and obj == "floor")
+            if distance < -ROUNDING or not touching_only:
+                record("discrete", k, float(stage.t[i]), body, obj, distance)
+        # a stage's path begins where the last one ended
+        q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
+        times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
+        if continuous:
+            for contact in world.swept_contacts(q, path_opening, ctx.attachment,
+                                                touching=ctx.touching):
+                record("continuous", k, _time_at(times, contact.sample, contact.fraction),
+                       contact.body, contact.obj)
+        own = self_collision.check(q, path_opening, ctx.attachment, between=continuous)
+        for contact in own.contacts:
+            record("self", k, _time_at(times, contact.sample, contact.fraction),
+                   contact.body, contact.other, contact.distance)
+        if own.closest_pair is not None and (closest_self["distance_m"] is None
+                                             or own.closest < closest_self["distance_m"]):
+            closest_self.update(distance_m=own.closest, stage=k,
+                                time=_time_at(times, own.closest_sample, 0.0),
+                                bodies=list(own.closest_pair))
         previous_q = stage.q[-1]
     for summary in (worst, transit):
         if not np.isfinite(summary["clearance_m"]):

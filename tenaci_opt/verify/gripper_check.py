@@ -2,9 +2,9 @@
 says of them: each timed action is of the kind the world replay finds (a grasp closes on the
 object there, a release lets go of the one carried), of that object's width, ends where its
 kind must (a grasp on the faces, a release clear of them), and the arm's hold covers the
-action as the model runs it with the plan's own openings and profile. Also the openings the
-fingers pass through while the arm moves (after a release, as the fingers go on opening),
-which the clearance check then checks.
+action as the model runs it with the plan's own openings and profile. Also the fingers'
+opening at every set-point while they move as the arm does (after a release, as they go on
+opening), which the clearance check then checks.
 """
 
 from __future__ import annotations
@@ -29,16 +29,15 @@ from .events import Replay
 
 WIDTH_TOLERANCE = 0.0005  # m between the plan's width of an object and the world's
 RELEASE_GAP = 0.0005  # m the pads must have left a released object's faces by, at least
-SWEEP_STEP = 0.001  # m between the openings checked while the fingers move
 EXECUTOR_PERIOD = 0.01  # s: the executor's default; its pre-flight passes its own
 
 
 @dataclass(frozen=True)
 class FingerSweep:
-    """Per stage, the openings (m) the fingers pass through while the arm moves, besides
-    the one the replay gives the stage."""
+    """Per stage, the fingers' opening (m) at its set-points while they move (with the
+    opening where the stage starts first), or None where they stand at the replay's."""
 
-    openings: tuple[tuple[float, ...], ...]
+    openings: tuple[np.ndarray | None, ...]
 
 
 def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
@@ -49,7 +48,7 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
     lead_cycles = math.ceil(stream_lead(period, params) / period - 1e-9)
     io = io_delay(params)
     actions, problems = [], []
-    sweeps: list[list[float]] = [[] for _ in plan.stages]
+    sweeps: list[np.ndarray | None] = [None] * len(plan.stages)
     fingers = plan.waypoints[0].gripper if plan.waypoints else None
     for k, stage in enumerate(plan.stages):
         action = stage.gripper_action
@@ -97,23 +96,20 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
         actions.append(row)
     report = {"passed": not problems, "actions": actions, "problems": problems,
               "period_s": period}
-    return report, FingerSweep(tuple(tuple(s) for s in sweeps))
+    return report, FingerSweep(tuple(sweeps))
 
 
 def _sweep(plan: Plan, k: int, move: GripperMove, departure: float, sweeps, params):
-    """The openings the fingers pass through in the stages after stage k's command, the arm
-    leaving `departure` s after it, until they stop or the next command."""
+    """The fingers' openings over the stages after stage k's command, the arm leaving
+    `departure` s after it, until they stop or the next command."""
     response = simulate_gripper(move, params)
     start = departure
     for later in range(k + 1, len(plan.stages)):
-        end = start + plan.stages[later].duration
-        inside = (response.t >= start) & (response.t <= end)
-        passed = np.concatenate([[response.opening_at(start)], response.opening[inside],
-                                 [response.opening_at(min(end, response.t[-1]))]])
-        low, high = float(passed.min()), float(passed.max())
-        if high - low > 1e-5:
-            count = max(2, math.ceil((high - low) / SWEEP_STEP) + 1)
-            sweeps[later].extend(np.linspace(low, high, count).tolist())
-        if end >= response.t[-1] or plan.stages[later].gripper_action is not None:
+        stage = plan.stages[later]
+        times = start + np.concatenate([[0.0], stage.t])
+        openings = response.opening_at(times)
+        if np.ptp(openings) > 1e-6:
+            sweeps[later] = openings
+        start += stage.duration
+        if start >= response.t[-1] or stage.gripper_action is not None:
             break
-        start = end
