@@ -10,7 +10,7 @@ from .errors import PlanFileError
 from .plan import Plan, Verification
 from .planners import PlanningProblem, get_planner
 from .planners.base import Planner
-from .planners.gripper_schedule import schedule_gripper
+from .planners.gripper_schedule import schedule_gripper, stretches_touching
 from .program.task_file import Task, load_task
 from .program.tasks import Program, build_program, task_scene
 from .scene import Scene
@@ -50,10 +50,18 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
         settings["task_planner"] = stops.to_dict()
     problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
                               stops_searched=stops is not None)
-    plan = schedule_gripper(planner_impl.plan(problem), arm, scene,
-                            getattr(planner_impl, "gripper_style", "fast"), margin=margin)
-    verdict = verify_plan(plan, arm, scene, margin=margin, task=task) if verify \
-        else Verification.unverified()
+    planned = planner_impl.plan(problem)
+    style = getattr(planner_impl, "gripper_style", "fast")
+    plan = schedule_gripper(planned, arm, scene, style)
+    if not verify:
+        return PlannedTask(program, replace(plan, verification=Verification.unverified()),
+                           scene)
+    verdict = verify_plan(plan, arm, scene, margin=margin, task=task)
+    # where the narrow fingers touch something, the program's opening instead
+    wide = stretches_touching(plan, arm, scene, verdict) if style == "fast" else frozenset()
+    if wide:
+        plan = schedule_gripper(planned, arm, scene, style, wide=wide)
+        verdict = verify_plan(plan, arm, scene, margin=margin, task=task)
     plan = replace(plan, verification=verdict)
     return PlannedTask(program, plan, scene)
 

@@ -207,9 +207,13 @@ def test_a_plan_with_no_timing_still_runs(arm, plan_2a, tmp_path):
     assert summary.completed and np.isfinite(summary.plan_s)
 
 
-def test_the_baseline_keeps_the_reference_gripper(planned, arm):
-    task = planned(TASK_2A, "baseline")
+@pytest.mark.parametrize("planner", ["baseline", "baseline-scaled"])
+def test_the_reference_program_keeps_its_gripper(planned, arm, planner):
+    task = planned(TASK_2A, planner)
     actions = [s.gripper_action for s in task.plan.stages if s.gripper_action is not None]
     assert {(a.span_ms, a.acceleration_ms) for a in actions} == {(200, 50)}
-    assert [s.gripper for s in task.plan.stages] == [
-        s.gripper for s in schedule_gripper(task.plan, arm, task.scene, "reference").stages]
+    program = [w.gripper for w in task.program.waypoints]
+    assert {s.gripper for s in task.plan.stages} <= set(program)
+    # a release waits for the fingers all the way open, as the reference did
+    fast = schedule_gripper(task.plan, arm, task.scene, "fast")
+    assert task.plan.gripper_time > 1.3 * fast.gripper_time

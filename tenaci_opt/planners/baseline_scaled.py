@@ -29,6 +29,7 @@ class BaselineScaledPlanner:
     name = "baseline-scaled"
     default_period = BaselinePlanner.default_period
     default_margin = BaselinePlanner.default_margin
+    gripper_style = BaselinePlanner.gripper_style  # the reference's program, its gripper too
 
     def plan(self, problem: PlanningProblem) -> Plan:
         reference = BaselinePlanner().plan(problem)

@@ -2,9 +2,10 @@
 hold on the stop for it (docs/gripper.md).
 
 Two styles:
-- "reference" (the `baseline` planner): the program's openings, full travel under the
-  coursework's profile, the arm waiting until the fingers are there.
-- "fast" (every other planner): a grasp closes from just wider than the cube and its play;
+- "reference" (`baseline` and `baseline-scaled`, which keep the reference's program): the
+  program's openings, full travel under the coursework's profile, the arm waiting until the
+  fingers are there.
+- "fast" (the optimised planner): a grasp closes from just wider than the cube and its play;
   a release opens only until the pads clear the cube, and the fingers go on opening, as the
   arm leaves, to what the next grasp needs. Each profile is as fast as the servo follows.
 
@@ -19,7 +20,7 @@ from dataclasses import replace
 
 from ..arm import Arm
 from ..errors import InvalidInputError, TenaciError
-from ..plan import GripperAction, Plan
+from ..plan import GripperAction, Plan, Verification
 from ..robot_geometry import GRIPPER_BODIES
 from ..scene import Scene
 from ..servo import ServoParams
@@ -66,8 +67,8 @@ def stream_lead(period: float, params: ServoParams | None = None) -> float:
 def hold_for(gripper_s: float, period: float, lead: float,
              params: ServoParams | None = None) -> float:
     """The arm's hold (s) for an action taking `gripper_s` from its command's arrival: the
-    cycles until the arm is on the stop, those of the command's write and the action, and
-    the one the executor reads it done in."""
+    cycles until the arm is on the stop (the stream's `lead`), when the command goes out;
+    those of the action and the bus's round trips (`io_delay`); and `LOOKAHEAD_CYCLES`."""
     cycles = LOOKAHEAD_CYCLES + math.ceil(lead / period - 1e-9) + math.ceil(
         (gripper_s + io_delay(params)) / period)
     return round(cycles * period, 9)
@@ -96,42 +97,43 @@ def timed_action(kind: str, move: GripperMove, done: float, period: float, lead:
 
 def schedule_gripper(plan: Plan, arm: Arm, scene: Scene, style: str = "fast",
                      period: float = 0.01, params: ServoParams | None = None,
-                     margin: float = 0.0) -> Plan:
+                     wide: frozenset[int] = frozenset()) -> Plan:
     """`plan` with each gripper command timed (and, in the "fast" style, its openings set as
     the module says), for an executor streaming at `period`. Between a release and the next
-    grasp the fingers keep one opening; where the narrow one would touch something there
-    (checked as the verification does, with `margin`), that stretch keeps the program's."""
-    from ..verify.clearance_check import check_clearance
+    grasp the fingers keep one opening: the program's in the stretches `wide` names (by the
+    stage of the release that starts them; -1: from the start), the narrow one elsewhere."""
     from ..verify.events import replay
-    from ..verify.gripper_check import check_gripper
 
     if style not in STYLES:
         raise InvalidInputError(f"gripper style {style!r}: allowed {list(STYLES)}")
     events = replay(plan, arm, scene).events
-    lead = stream_lead(period, params)
-    narrow = _scheduled(plan, arm, events, style, set(), period, lead, params)
-    if style != "fast":
-        return narrow
-    # one check settles it: a stretch's opening changes nothing in the others
+    return _scheduled(plan, arm, events, style, set(wide), period, stream_lead(period, params),
+                      params)
+
+
+def stretches_touching(plan: Plan, arm: Arm, scene: Scene, verification: Verification
+                       ) -> frozenset[int]:
+    """The narrow stretches of a "fast" `plan` in which its `verification` found the
+    fingers touching something: those to give the program's opening."""
+    from ..verify.events import replay
+
+    events = replay(plan, arm, scene).events
     stretches = _stretches(plan, events)
-    replayed = replay(narrow, arm, scene)
-    sweep = check_gripper(narrow, replayed, period, params)[1]
-    found = check_clearance(narrow, arm, scene, margin, replayed=replayed, sweep=sweep,
-                            only=frozenset(k for k, s in enumerate(stretches)
-                                           if _in_stretch(plan, events, k)))
-    wide = {stretches[c["stage"]] for c in found["collisions"] if c["body"] in GRIPPER_BODIES}
-    return narrow if not wide else _scheduled(plan, arm, events, style, wide, period, lead,
-                                              params)
+    clearance = verification.details.get("clearance") or {}
+    kept = set(plan.settings.get("gripper", {}).get("program_openings", ()))
+    return frozenset(stretches[c["stage"]] for c in clearance.get("collisions", ())
+                     if c["body"] in GRIPPER_BODIES and not _carrying(events, c["stage"])
+                     ) - kept
 
 
-def _in_stretch(plan: Plan, events, k: int) -> bool:
-    """Whether stage k moves with the fingers at a stretch's opening: not carrying."""
+def _carrying(events, k: int) -> bool:
+    """Whether stage k carries an object: the fingers on its faces, not at an opening."""
     carried = False
     for e in sorted(events, key=lambda e: e.stage):
         if e.stage >= k:
             break
         carried = e.kind == "grasp"
-    return not carried
+    return carried
 
 
 def _stretches(plan: Plan, events) -> list[int]:

@@ -13,6 +13,7 @@ come from here (docs/gripper.md).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -79,6 +80,7 @@ def gripper_params(params: ServoParams) -> ServoParams:
                    max_acceleration=GRIPPER_ACCELERATION)
 
 
+@functools.lru_cache(maxsize=512)
 def simulate_gripper(move: GripperMove, params: ServoParams | None = None,
                      duration: float | None = None) -> GripperResponse:
     """The fingers' response to `move` for `duration` s from the command's arrival (default:
