@@ -26,6 +26,7 @@ from tenaci_opt.execute.errors import ExecutionFault
 from tenaci_opt.execute.executor import Executor, ExecutorSettings
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners.gripper_schedule import schedule_gripper
+from tenaci_opt.verify.events import replay
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 PLANNERS = ("optimised", "baseline-scaled")
@@ -40,11 +41,13 @@ def holds_by_kind(plan) -> dict[str, float]:
     return out
 
 
-def execute(arm: Arm, plan, folder: Path) -> tuple[float | None, str]:
+def execute(arm: Arm, plan, scene, folder: Path) -> tuple[float | None, str]:
     q = plan.stages[0].q[0]
     ticks = dict(zip(arm.servos.joint_ids, arm.servos.to_ticks(q).tolist(), strict=True))
     ticks[arm.gripper.servo_id] = arm.gripper.ticks(plan.waypoints[0].gripper)
-    with EmulatorProcess(start_ticks=ticks, arm=arm) as emulator:
+    # the emulated fingers close on the task's own objects, in the order the world has them
+    widths = tuple(e.width for e in replay(plan, arm, scene).events if e.kind == "grasp")
+    with EmulatorProcess(start_ticks=ticks, arm=arm, grip_width=widths or None) as emulator:
         # the peer's plans touch the holders (the emulator has none): run as timed, not vetted
         settings = ExecutorSettings(port=emulator.path, allow_unverified=True)
         executor = Executor(arm, settings, folder / f"run-{len(list(folder.iterdir()))}.log")
@@ -72,7 +75,7 @@ def main():
                 plan = task.plan
                 before = holds_by_kind(schedule_gripper(plan, arm, task.scene, "reference"))
                 after = holds_by_kind(plan)
-                seconds, note = execute(arm, plan, Path(folder))
+                seconds, note = execute(arm, plan, task.scene, Path(folder))
                 executed[name, planner] = seconds
                 rows.append((name, planner, plan, before, after, seconds, note))
                 print(f"  {name} {planner}: planned {plan.whole_time:.2f} s, executed "

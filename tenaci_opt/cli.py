@@ -439,8 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
                                           "file (JSON lines: time, id, instruction, bytes)")
     emulate.add_argument("--grip-width", type=_grip_width, default=0.025,
                          help="m across what the gripper closes on: its fingers stop on the "
-                              "faces and squeeze (default the coursework's 0.025 m cubes; "
-                              "'none': nothing)")
+                              "faces and squeeze (default the coursework's 0.025 m cubes; a "
+                              "comma-separated list: one per closing, in turn; 'none': "
+                              "nothing)")
     emulate.set_defaults(handler=cmd_emulate)
 
     batch = sub.add_parser("batch", help="plan many task files or generated layouts: one plan "
@@ -500,14 +501,15 @@ def _non_negative(text: str) -> float:
     return _number(text, allow_zero=True)
 
 
-def _grip_width(text: str) -> float | None:
-    """A width in m, more than 0 and less than the fingers open to, or 'none'."""
+def _grip_width(text: str) -> float | tuple[float, ...] | None:
+    """A width in m (more than 0, under 0.08), a comma-separated list of them, or 'none'."""
     if text.strip().lower() == "none":
         return None
-    value = _positive(text)
-    if value >= 0.08:
-        raise argparse.ArgumentTypeError(f"{text!r} m: the fingers open to under 0.08 m")
-    return value
+    widths = [_positive(part) for part in text.split(",")]
+    for value in widths:
+        if value >= 0.08:
+            raise argparse.ArgumentTypeError(f"{value!r} m: the fingers open to under 0.08 m")
+    return widths[0] if len(widths) == 1 else tuple(widths)
 
 
 def _whole(text: str) -> int:

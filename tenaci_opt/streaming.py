@@ -253,11 +253,12 @@ def stream_plan(plan: Plan, limits: JointLimits, settings: StreamSettings | None
         if pending and plan_time >= pending[0].t - 1e-9:
             command = pending.pop(0)
             # the gripper acts when the arm, `lead` behind its goals, is on the stop
-            gripper.append(GripperCommand(plan_start + period * len(clock) + lead,
-                                          command.opening, command.action))
             # the plan's hold, or for an untimed command the settings' dwell
             cycles = 1 + int(round(settings.gripper_dwell / period)) if command.action is None \
                 else max(1, int(round(command.action.hold_s / period)))
+            gripper.append(GripperCommand(plan_start + period * len(clock) + lead,
+                                          command.opening, command.action,
+                                          plan_start + period * (len(clock) + cycles - 1)))
             clock += [command.t] * cycles
         else:
             clock.append(min(plan_time, trajectory.duration))

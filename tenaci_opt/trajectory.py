@@ -17,6 +17,7 @@ class GripperCommand:
     t: float  # s from the plan's start
     opening: float  # m
     action: GripperAction | None = None  # its planned timing
+    hold_end: float | None = None  # in a stream: the time of the hold's last cycle
 
 
 @dataclass(frozen=True, eq=False)

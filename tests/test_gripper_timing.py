@@ -2,6 +2,7 @@
 plan's timing of each action, the verification of the partial openings, and the whole task
 taking on the emulator the time its plan says."""
 
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -217,3 +218,35 @@ def test_the_reference_program_keeps_its_gripper(planned, arm, planner):
     # a release waits for the fingers all the way open, as the reference did
     fast = schedule_gripper(task.plan, arm, task.scene, "fast")
     assert task.plan.gripper_time > 1.3 * fast.gripper_time
+
+
+def test_the_emulated_fingers_close_on_each_object_in_turn(arm):
+    from tenaci_opt.bus.emulator import BusEmulator
+    from tenaci_opt.execute.port import open_port
+    from tenaci_opt.execute.servo_bus import ServoBus
+
+    gripper = arm.gripper
+    widths = (0.030, CUBE_SIZE)
+    with BusEmulator(ids=(15,), start_ticks={15: gripper.ticks(OPEN)},
+                     grip_width=widths) as emulator:
+        port = open_port(emulator.path, 1_000_000)
+        try:
+            bus = ServoBus(port, {15: "gripper"})
+            for name, value in (("drive_mode", 4), ("torque_enable", 1)):
+                bus.write(15, name, value)
+            stood = []
+            for _ in widths:
+                bus.write(15, "goal_position", gripper.ticks(HOLD))
+                time.sleep(0.6)
+                stood.append(gripper.opening_of_ticks(bus.read_state([15]).ticks[0]))
+                bus.write(15, "goal_position", gripper.ticks(OPEN))
+                time.sleep(0.6)
+            bus.write(15, "goal_position", gripper.ticks(HOLD))  # nothing left to close on
+            time.sleep(0.6)
+            stood.append(gripper.opening_of_ticks(bus.read_state([15]).ticks[0]))
+        finally:
+            port.closePort()
+    tick = 0.0000183
+    assert stood[0] == pytest.approx(contact_opening(0.030), abs=2 * tick)
+    assert stood[1] == pytest.approx(contact_opening(CUBE_SIZE), abs=2 * tick)
+    assert stood[2] == pytest.approx(HOLD, abs=2 * tick)

@@ -31,7 +31,7 @@ from ..servo import ServoParams
 from ..servo.gripper_motion import contact_opening, gripper_params
 from ..servo.loads import joint_loads
 from ..servos import CENTER_TICK
-from .emulated_servo import EmulatedServo
+from .emulated_servo import RAD_PER_TICK, EmulatedServo
 from .faults import Fault
 from .packets import (
     ALERT,
@@ -81,8 +81,9 @@ class BusEmulator:
     # the arm the joint servos move: with it, gravity loads them as it loads the real arm
     arm: Arm | None = None
     # m across what the gripper (`gripper_id`) closes on: its fingers stop on the faces and
-    # squeeze; None: they close on nothing
-    grip_width: float | None = CUBE_SIZE
+    # squeeze. One width for every closing, or one per closing in turn (a task's objects);
+    # None: they close on nothing. A closing whose goal lies short of the faces touches none.
+    grip_width: float | tuple[float, ...] | None = CUBE_SIZE
     gripper_id: int = 15
 
     def __post_init__(self):
@@ -92,9 +93,8 @@ class BusEmulator:
                                         gripper_params(self.params) if i == self.gripper_id
                                         else self.params.for_joint(k))
                        for k, i in enumerate(self.ids)}
-        if self.grip_width is not None and self.gripper_id in self.servos:
-            faces = servo_angle_from_opening(contact_opening(self.grip_width))
-            self.servos[self.gripper_id].dynamics.stop_above[0] = faces
+        self._widths = list(self.grip_width) if isinstance(self.grip_width, (tuple, list)) \
+            else None
         self.received: list[Received] = []
         self.motion_start: float | None = None  # first Goal Position with torque on
         self._pending = sorted(self.faults, key=lambda f: f.at)
@@ -307,10 +307,33 @@ class BusEmulator:
             if len(packet.params) < 3:
                 error = ERROR_DATA_LENGTH
             else:
-                error = servo.write(now, _word(packet.params, 0), packet.params[2:])
-                self._note_motion(now, servo, _word(packet.params, 0), len(packet.params) - 2)
+                address = _word(packet.params, 0)
+                error = servo.write(now, address, packet.params[2:])
+                self._note_motion(now, servo, address, len(packet.params) - 2)
+                length = len(packet.params) - 2
+                if servo.id == self.gripper_id and not error and address <= 119 \
+                        and address + length > 116:  # a Goal Position
+                    self._grip(servo)
             if packet.id != BROADCAST:
                 self._reply(servo, error)
+
+    def _grip(self, servo: EmulatedServo):
+        """After a gripper goal: closing, the fingers meet the next object's faces if the
+        goal lies past them; opening, they let go of what they held."""
+        now = servo.dynamics.profile.state(servo.dynamics.t)[0][0]  # the profile's start
+        target = (servo.value("goal_position") - CENTER_TICK) * RAD_PER_TICK
+        if target <= now:  # opening (or holding): nothing in the way
+            servo.dynamics.stop_above[0] = np.inf
+            return
+        width = self.grip_width if self._widths is None else (
+            self._widths[0] if self._widths else None)
+        if width is None:
+            return
+        faces = servo_angle_from_opening(contact_opening(width))
+        if faces < target:
+            servo.dynamics.stop_above[0] = faces
+            if self._widths:
+                self._widths.pop(0)
 
     def _reboot(self, now: float, packet: Instruction):
         for servo in self._targets(packet.id):

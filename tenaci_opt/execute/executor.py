@@ -427,6 +427,12 @@ class Executor:
         if k in segment.gripper and k not in sent:
             command = segment.gripper[k]
             self._command_gripper(command.opening, command.action)
+            if command.action is not None and command.hold_end is not None:
+                # the hold's last cycle: its goals already leave the stop (ruckig aims a
+                # period ahead)
+                times = segment.stream.command.t
+                self._gripper.leave = min(int(np.searchsorted(times, command.hold_end - 1e-9)),
+                                          len(times) - 1)
             sent.add(k)
         if self._stats["cycles"] % self.budget.read_every:
             return False
@@ -435,9 +441,14 @@ class Executor:
         record["read_ms"] = round((time.monotonic() - started) * 1000, 3)
         self._check_state(state, record)
         waiting = not self._gripper_done(state)
-        # the arm is about to move on: it waits for the gripper on the same goals
-        paused = waiting and k + 1 < len(goals) and bool(
-            np.max(np.abs(goals[k + 1] - goals[k])) > STILL_RAD)
+        # the plan's hold is over (an untimed command's: the goals are about to move on):
+        # the arm waits for the gripper on the same goals
+        if self._gripper is not None and self._gripper.leave is not None:
+            over = k + 1 >= self._gripper.leave
+        else:
+            over = k + 1 < len(goals) and bool(np.max(np.abs(goals[k + 1] - goals[k]))
+                                               > STILL_RAD)
+        paused = waiting and over
         if paused and self._gripper.late_since is None:
             self._gripper.late_since = self._now()
         return paused

@@ -36,6 +36,7 @@ class GripperWatch:
     def __post_init__(self):
         self.goal_ticks = self.gripper.ticks(self.goal)
         self.late_since: float | None = None
+        self.leave: int | None = None  # the stream's cycle at which the plan has the arm go
         if self.action is not None:
             self.move = GripperMove(self.start, self.goal, ProfileRegisters(
                 self.action.span_ms, self.action.acceleration_ms), self.action.width)

@@ -20,6 +20,7 @@ from dataclasses import replace
 
 from ..arm import Arm
 from ..errors import InvalidInputError, TenaciError
+from ..gripper import FINGER_OPEN_M
 from ..plan import GripperAction, Plan, Verification
 from ..robot_geometry import GRIPPER_BODIES
 from ..scene import Scene
@@ -205,11 +206,11 @@ def _scheduled(plan: Plan, arm: Arm, events, style: str, wide: set[int], period:
 
 
 def pregrasp_opening(width: float) -> float:
-    """The opening a grasp of an object `width` m across closes from."""
-    return contact_opening(width + 2 * PREGRASP_CLEARANCE)
+    """The opening a grasp of an object `width` m across closes from (at most fully open)."""
+    return min(contact_opening(width + 2 * PREGRASP_CLEARANCE), FINGER_OPEN_M)
 
 
 def clear_opening(width: float) -> float:
-    """The opening at which the pads have left the faces of a released object."""
-    return contact_opening(width + 2 * RELEASE_CLEARANCE)
-
+    """The opening at which the pads have left the faces of a released object (at most fully
+    open)."""
+    return min(contact_opening(width + 2 * RELEASE_CLEARANCE), FINGER_OPEN_M)
