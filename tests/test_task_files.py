@@ -60,9 +60,10 @@ def test_reference_times_break_the_servo_limits(planned, path):
 
 @pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
 def test_task_file_plans_with_the_optimiser(planned, path, arm):
-    """Every task file gets an optimised plan; each motion is optimised within every limit
-    and clear by the margin, or falls back to baseline-scaled with its reason."""
+    """Every task file gets an optimised plan that verifies; each motion is optimised within
+    every limit and clear by the margin, or falls back to baseline-scaled with its reason."""
     plan = planned(path, "optimised").plan
+    assert plan.verification.passed, plan.verification.summary
     report = plan.settings["optimiser"]
     assert len(report["motions"]) > 0 and "passed" in plan.verification.details["clearance"]
     v_max, a_max, j_max = (np.array(arm.limits.velocity), np.array(arm.limits.acceleration),
