@@ -140,12 +140,15 @@ def test_a_whole_task_plan_executes(whole_run, plan, arm):
 
 
 def test_the_gripper_commands_come_in_order(whole_run, plan, arm):
-    _, gripper_writes, _ = whole_run
+    summary, gripper_writes, _ = whole_run
     openings = [plan.waypoints[0].gripper]
     for stage in plan.stages:
         if abs(stage.gripper - openings[-1]) > 1e-9:
             openings.append(stage.gripper)
-    assert gripper_writes == [arm.gripper.ticks(o) for o in openings]
+    # a write whose reply came too late is sent again: the same goal twice, one retry each
+    commands = [w for k, w in enumerate(gripper_writes) if k == 0 or w != gripper_writes[k - 1]]
+    assert commands == [arm.gripper.ticks(o) for o in openings]
+    assert len(gripper_writes) - len(commands) <= summary.retries
 
 
 def test_the_log_holds_every_cycle(whole_run):
