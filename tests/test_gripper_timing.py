@@ -250,3 +250,12 @@ def test_the_emulated_fingers_close_on_each_object_in_turn(arm):
     assert stood[0] == pytest.approx(contact_opening(0.030), abs=2 * tick)
     assert stood[1] == pytest.approx(contact_opening(CUBE_SIZE), abs=2 * tick)
     assert stood[2] == pytest.approx(HOLD, abs=2 * tick)
+
+
+def test_holds_made_for_10_ms_fail_an_executor_at_50_ms(plan_2a, arm, planned):
+    """The holds are whole cycles of the period they were made for; at a longer period the
+    lag takes more of each, and the verification (the executor's pre-flight) says so."""
+    scene = planned(TASK_2A, "optimised").scene
+    assert verify_plan(plan_2a, arm, scene, margin=0.005, period=0.01).passed
+    verdict = verify_plan(plan_2a, arm, scene, margin=0.005, period=0.05)
+    assert not verdict.passed and "gripper stage" in verdict.summary

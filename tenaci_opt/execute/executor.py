@@ -100,7 +100,7 @@ class Executor:
 
     def run(self, plan: Plan, source: str = "the plan") -> RunSummary:
         s = self.settings
-        check_plan(plan, self.arm, s.allow_unverified, s.allow_other_robot, source)
+        check_plan(plan, self.arm, s.allow_unverified, s.allow_other_robot, source, s.period)
         streamed = stream_plan(plan, self.arm.limits, self.stream_settings)
         self.arm.servos.to_ticks(streamed.command.goals)  # every goal within the servos' range
         for command in streamed.gripper:

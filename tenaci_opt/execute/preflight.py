@@ -19,7 +19,7 @@ _WHAT = {"plan": "the plan's limits, waypoints or stages", "task": "the task fil
          "scene": "the scene file"}
 
 
-def _reverified(plan: Plan, arm: Arm, source: str):
+def _reverified(plan: Plan, arm: Arm, source: str, period: float):
     """The plan verified again, here, against its task and this arm; and what differs from
     what its own verification was reached on."""
     from ..pipeline import task_of_plan
@@ -34,12 +34,15 @@ def _reverified(plan: Plan, arm: Arm, source: str):
     then = plan.verification.details.get("digests") or {}
     changed = [_WHAT[key] for key in now if then.get(key) != now[key]]
     verdict = verify_plan(plan, arm, scene, margin=plan.settings.get("margin_m", 0.0),
-                          task=task)
+                          task=task, period=period)
     return verdict, changed
 
 
 def check_plan(plan: Plan, arm: Arm, allow_unverified: bool = False,
-               allow_other_robot: bool = False, source: str = "the plan"):
+               allow_other_robot: bool = False, source: str = "the plan",
+               period: float = 0.01):
+    """Refuse a plan made for another robot, or one that fails verification here, its
+    gripper's holds judged for a stream at `period`."""
     if not allow_other_robot:
         _check_robot(plan, arm, source)
     if allow_unverified:
@@ -47,7 +50,7 @@ def check_plan(plan: Plan, arm: Arm, allow_unverified: bool = False,
     if not plan.verification.details:
         raise PlanRefused(f"{source} has no verification; run `tenaci-opt verify --write` "
                           f"on it (or pass {_OVERRIDE_VERIFICATION} to run it anyway)")
-    verdict, changed = _reverified(plan, arm, source)
+    verdict, changed = _reverified(plan, arm, source, period)
     if not verdict.passed:
         raise PlanRefused(f"{source} fails its verification, checked again here "
                           f"({verdict.summary}); it will not run (pass "

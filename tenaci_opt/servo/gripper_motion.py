@@ -20,7 +20,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..gripper import FINGER_CLOSED_M, FINGER_OPEN_M, servo_angle_from_opening
+from ..gripper import (
+    FINGER_CLOSED_M,
+    FINGER_OPEN_M,
+    opening_from_servo_angle,
+    servo_angle_from_opening,
+)
 from .model import ServoDynamics
 from .params import TICK, ServoParams
 from .profile import MAX_REGISTER, ProfileRegisters
@@ -102,14 +107,8 @@ def simulate_gripper(move: GripperMove, params: ServoParams | None = None,
         angle[i], current[i] = dynamics.x[0], dynamics.torque()[0]
         dynamics.step()
     t = np.arange(steps) * params.step
-    return GripperResponse(t, _opening_of_angle(angle),
+    return GripperResponse(t, opening_from_servo_angle(angle),
                            current / TORQUE_PER_AMP / CURRENT_UNIT)
-
-
-def _opening_of_angle(angle: np.ndarray) -> np.ndarray:
-    from ..gripper import opening_from_servo_angle
-
-    return np.array([opening_from_servo_angle(float(a)) for a in angle])
 
 
 def grasp_end(move: GripperMove) -> float:
