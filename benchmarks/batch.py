@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 from distributed import LocalCluster
 
-from tenaci_opt.batch.layouts import generate_layouts
-from tenaci_opt.batch.runner import run_batch
+from tenaci_opt.batch import generate_layouts, run_batch
 
 
 def timed(layouts, planner, **engine) -> tuple[float, list]:

@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tenaci_opt import Arm
-from tenaci_opt.coursework_stream import coursework_stream
-from tenaci_opt.drawing_tradeoff import (
+from tenaci_opt import Arm, plan_task, stream_plan
+from tenaci_opt.robot import ServoParams
+from tenaci_opt.servo import coursework_stream
+from tenaci_opt.studies import (
     VISIBLE,
     TrackingBound,
     TrackingBoundError,
@@ -32,10 +33,7 @@ from tenaci_opt.drawing_tradeoff import (
     fastest_within,
     optimised_point,
 )
-from tenaci_opt.pipeline import plan_task
-from tenaci_opt.plotting import plot_tradeoff
-from tenaci_opt.servo.params import ServoParams
-from tenaci_opt.streaming import stream_plan
+from tenaci_opt.viz import plot_tradeoff
 
 TASK = Path(__file__).resolve().parents[1] / "tasks" / "3-demo-day.toml"
 REPORTED = (7.0, 11.0, 27.0)  # s: the report's drawings

@@ -24,14 +24,16 @@ from pathlib import Path
 import numpy as np
 from dynamixel_sdk import PacketHandler
 
-from tenaci_opt import Arm
-from tenaci_opt.execute.budget import USB_LATENCY_S, CycleBudget
-from tenaci_opt.execute.executor import Executor, ExecutorSettings
-from tenaci_opt.execute.port import open_port
-from tenaci_opt.execute.servo_bus import ServoBus
-from tenaci_opt.pipeline import plan_task
-from tenaci_opt.plan_io import save_plan
-from tenaci_opt.streaming import StreamSettings, stream_plan
+from tenaci_opt import Arm, plan_task, save_plan
+from tenaci_opt.hardware.execute import (
+    USB_LATENCY_S,
+    CycleBudget,
+    Executor,
+    ExecutorSettings,
+    ServoBus,
+    open_port,
+)
+from tenaci_opt.servo import StreamSettings, stream_plan
 
 TASK = Path(__file__).resolve().parents[1] / "tasks" / "2a-demo-day.toml"
 CASES = ((1_000_000, 0.01), (1_000_000, 0.02), (115_200, 0.02))

@@ -24,20 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
-from tenaci_opt.batch.layouts import KINDS, generate_layouts
+from tenaci_opt.batch import KINDS, generate_layouts
 
 
 def one_layout(path: str) -> dict:
-    from tenaci_opt.arm import Arm
-    from tenaci_opt.errors import TenaciError
-    from tenaci_opt.optimise.solve import OptimiserSettings
-    from tenaci_opt.pipeline import plan_task
-    from tenaci_opt.planners.base import PlanningProblem
-    from tenaci_opt.planners.optimised import OptimisedPlanner
-    from tenaci_opt.program.task_file import load_task
-    from tenaci_opt.program.tasks import build_program, task_scene
-    from tenaci_opt.task_planner.search import TaskInfeasibleError, choose_stops
-    from tenaci_opt.verify import verify_plan
+    from tenaci_opt import Arm, TenaciError, load_task, plan_task, verify_plan
+    from tenaci_opt.planners import PlanningProblem
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
+    from tenaci_opt.program import build_program, task_scene
+    from tenaci_opt.task_planner import TaskInfeasibleError, choose_stops
 
     arm = Arm.default()
     planner = OptimisedPlanner(OptimiserSettings(threads=1))

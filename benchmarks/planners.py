@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tenaci_opt import Arm
-from tenaci_opt.pipeline import plan_task
+from tenaci_opt import Arm, plan_task
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 
@@ -38,8 +37,8 @@ TASKS = Path(__file__).resolve().parents[1] / "tasks"
 STACK_TIMING = """
 import sys, time
 from tenaci_opt import Arm
-from tenaci_opt.optimise.solve import OptimiserSettings
-from tenaci_opt.pipeline import plan_task
+from tenaci_opt.planners.optimised import OptimiserSettings
+from tenaci_opt import plan_task
 from tenaci_opt.planners.optimised import OptimisedPlanner
 arm = Arm.default()
 seconds = []
@@ -56,7 +55,7 @@ def stack_timings(stack: Path, cached_runs: int = 3) -> None:
     cache (a machine's first plan: every knot function compiled), then `cached_runs` with it
     filled (any later process; the median and range, this machine being noisy), each then
     planned again in the same process (its NLPs built)."""
-    from tenaci_opt.optimise.solve import OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimiserSettings
 
     threads = OptimiserSettings().threads
     with tempfile.TemporaryDirectory() as cache:
@@ -121,7 +120,11 @@ def ruckig_duration(q0, q1, limits) -> float:
 
 def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[float]:
     """Optimised / ruckig durations of unobstructed rest-to-rest motions."""
-    from tenaci_opt.optimise.solve import OptimiserSettings, kept_bounds, solve_unobstructed
+    from tenaci_opt.planners.optimised import (
+        OptimiserSettings,
+        kept_bounds,
+        solve_unobstructed,
+    )
 
     settings, limits = OptimiserSettings(), arm.limits
     velocity, acceleration, _ = kept_bounds(limits, settings)
@@ -139,8 +142,7 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
 def solver_table(arm, paths) -> None:
     """The same NLPs solved by fatrop (IPOPT where it fails, the default) and by IPOPT alone:
     solve time per motion and the plan's duration."""
-    from tenaci_opt.optimise.solve import OptimiserSettings
-    from tenaci_opt.planners.optimised import OptimisedPlanner
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
 
     if not paths:
         return
@@ -177,13 +179,12 @@ def main() -> None:
     if stack in paths:
         stack_timings(stack)
 
-    from tenaci_opt.optimise.solve import OptimiserSettings
-    from tenaci_opt.planners.optimised import OptimisedPlanner
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
 
     # each solve's time on its own: two at once share the cores' caches and run slower each
     one_at_a_time = OptimisedPlanner(OptimiserSettings(threads=1))
 
-    from tenaci_opt.optimise.solve import VELOCITY_SHARE
+    from tenaci_opt.planners.optimised import VELOCITY_SHARE
 
     # the same bound with the velocity the plans keep to (a share of the arm's: the servos'
     # headroom under load)

@@ -16,11 +16,8 @@ from pathlib import Path
 import fcl
 import numpy as np
 
-from tenaci_opt import Arm
-from tenaci_opt.collision import ALWAYS_ALLOWED, CollisionWorld, _fcl_transform
-from tenaci_opt.pipeline import plan_task
-from tenaci_opt.verify import verify_plan
-from tenaci_opt.verify.events import replay
+from tenaci_opt import Arm, plan_task, verify_plan
+from tenaci_opt.world import ALWAYS_ALLOWED, CollisionWorld, fcl_transform, replay
 
 TASK = Path(__file__).resolve().parents[1] / "tasks" / "2c-demo-day.toml"
 
@@ -39,7 +36,7 @@ def naive_min_clearance(plan, arm, scene) -> float:
                 if (solid.body, static.owner) in allowed:
                     continue
                 for T in pose:
-                    solid.fcl_object.setTransform(_fcl_transform(T))
+                    solid.fcl_object.setTransform(fcl_transform(T))
                     best = min(best, fcl.distance(solid.fcl_object, static.fcl_object, request,
                                                   fcl.DistanceResult()))
     return best

@@ -20,13 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from tenaci_opt import Arm
-from tenaci_opt.bus.emulator_process import EmulatorProcess
-from tenaci_opt.execute.errors import ExecutionFault
-from tenaci_opt.execute.executor import Executor, ExecutorSettings
-from tenaci_opt.pipeline import plan_task
-from tenaci_opt.planners.gripper_schedule import schedule_gripper
-from tenaci_opt.verify.events import replay
+from tenaci_opt import Arm, plan_task
+from tenaci_opt.hardware.emulator import EmulatorProcess
+from tenaci_opt.hardware.execute import ExecutionFault, Executor, ExecutorSettings
+from tenaci_opt.planners import schedule_gripper
+from tenaci_opt.world import replay
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 PLANNERS = ("optimised", "baseline-scaled")

@@ -6,19 +6,19 @@ on first use, so that `import tenaci_opt` (and every command line start) stays q
 
 from importlib import import_module
 
-from .arm import HOME_POSE, Arm
-from .errors import TenaciError
+from .core.errors import TenaciError
+from .robot.arm import HOME_POSE, Arm
 
 _LAZY = {
-    "load_robot": "robot_file",
-    "load_scene": "scene",
+    "load_robot": "robot.robot_file",
+    "load_scene": "world.scene",
     "load_task": "program.task_file",
     "plan_task": "pipeline",
     "get_planner": "planners",
     "verify_plan": "verify",
-    "load_plan": "plan_io",
-    "save_plan": "plan_io",
-    "stream_plan": "streaming",
+    "load_plan": "plans.plan_file",
+    "save_plan": "plans.plan_file",
+    "stream_plan": "servo.streaming",
 }
 
 __all__ = ["Arm", "HOME_POSE", "TenaciError", *_LAZY]

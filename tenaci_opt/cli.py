@@ -10,29 +10,30 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidInputError, TenaciError
+from .core.errors import InvalidInputError, TenaciError
 
 
 def _load_arm(path: str | None):
-    from .arm import Arm
+    from .robot.arm import Arm
+    from .robot.robot_file import load_robot
 
-    return Arm.from_toml(path) if path else Arm.default()
+    return load_robot(path) if path else Arm.default()
 
 
 def cmd_demo(args) -> int:
     arm = _load_arm(args.robot)
     out = Path(args.out)
-    from . import plotting
+    from .viz import arm_plots
 
     if args.demo == "squares":
-        from .squares import trace_all_squares
+        from .studies.squares import trace_all_squares
 
         squares = trace_all_squares(arm)
-        written = [plotting.plot_squares(arm, squares, out / "squares.png")]
+        written = [arm_plots.plot_squares(arm, squares, out / "squares.png")]
         if not args.no_animation:
-            written.append(plotting.animate_squares(arm, squares, out / f"squares.{args.format}"))
+            written.append(arm_plots.animate_squares(arm, squares, out / f"squares.{args.format}"))
     else:
-        written = [plotting.animate_fk_sweep(arm, out / f"fk_sweep.{args.format}")]
+        written = [arm_plots.animate_fk_sweep(arm, out / f"fk_sweep.{args.format}")]
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -93,7 +94,7 @@ def _summary(plan, label: str) -> str:
 
 def cmd_plan(args) -> int:
     from .pipeline import plan_task
-    from .plan_io import save_plan
+    from .plans.plan_file import save_plan
 
     arm = _load_arm(args.robot)
     planner = args.planner
@@ -104,8 +105,8 @@ def cmd_plan(args) -> int:
             name, value = next(iter(chosen.items()))
             raise InvalidInputError(f"--{name} {value}: only the optimised planner has it "
                                     f"(--planner {planner})")
-        from .optimise.solve import OptimiserSettings
-        from .planners.optimised import OptimisedPlanner
+        from .planners.optimised.planner import OptimisedPlanner
+        from .planners.optimised.solve import OptimiserSettings
 
         planner = OptimisedPlanner(OptimiserSettings(**chosen))
     planned = plan_task(args.task, planner, arm, period=args.period, margin=args.margin)
@@ -119,7 +120,7 @@ def cmd_verify(args) -> int:
     from dataclasses import replace
 
     from .pipeline import task_of_plan
-    from .plan_io import load_plan, save_plan
+    from .plans.plan_file import load_plan, save_plan
     from .verify import verify_plan
 
     path = Path(args.plan)
@@ -129,7 +130,7 @@ def cmd_verify(args) -> int:
     margin = plan.settings.get("margin_m", 0.0) if args.margin is None else args.margin
     meshes = None
     if args.meshes:
-        from .mesh_loader import load_robotis_meshes
+        from .robot.meshes import load_robotis_meshes
 
         meshes = load_robotis_meshes(args.meshes)
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin,
@@ -143,8 +144,8 @@ def cmd_verify(args) -> int:
 
 def cmd_show(args) -> int:
     from .pipeline import scene_of_plan
-    from .plan_io import load_plan
-    from .plot_plan import show_plan
+    from .plans.plan_file import load_plan
+    from .viz.plan_plots import show_plan
 
     path = Path(args.plan)
     plan = load_plan(path)
@@ -156,13 +157,13 @@ def cmd_show(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .plan_io import load_plan
-    from .robot_file import load_servo_model
+    from .plans.plan_file import load_plan
+    from .plans.waypoint import Role
+    from .robot.robot_file import load_servo_model
     from .servo import ServoParams, simulate
     from .servo.loads import plan_loads
-    from .streaming import StreamSettings, stream_plan
-    from .tracking import stop_accuracy
-    from .waypoint import Role
+    from .servo.streaming import StreamSettings, stream_plan
+    from .servo.tracking import stop_accuracy
 
     plan = load_plan(args.plan)
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
@@ -184,7 +185,7 @@ def cmd_simulate(args) -> int:
 
 def _print_drawing(arm, plan, streamed, params, args):
     """The pen's error: the nominal model's, or the band's median and worst."""
-    from .drawing_tradeoff import drawing_band, drawing_params, simulated_drawing
+    from .studies.drawing_tradeoff import drawing_band, drawing_params, simulated_drawing
 
     band = drawing_band(params, args.band, args.seed) if args.band else [drawing_params(params)]
     whole, _ = simulated_drawing(arm, plan, streamed.command, streamed.stream_time, band,
@@ -204,11 +205,11 @@ def _print_drawing(arm, plan, streamed, params, args):
 
 
 def cmd_execute(args) -> int:
-    from .execute.errors import ExecutionFault
-    from .execute.executor import Executor, ExecutorSettings
-    from .execute.run_log import free_log_path
-    from .plan_io import load_plan
-    from .robot_file import load_servo_model
+    from .hardware.execute.errors import ExecutionFault
+    from .hardware.execute.executor import Executor, ExecutorSettings
+    from .hardware.execute.run_log import free_log_path
+    from .plans.plan_file import load_plan
+    from .robot.robot_file import load_servo_model
     from .servo import ServoParams
 
     plan = load_plan(args.plan)  # nothing is opened before the plan reads as a plan
@@ -235,9 +236,9 @@ def cmd_emulate(args) -> int:
     import signal
     import threading
 
-    from .bus.emulator import BusEmulator
-    from .bus.faults import Fault
-    from .robot_file import load_servo_model
+    from .hardware.emulator.emulator import BusEmulator
+    from .hardware.emulator.faults import Fault
+    from .robot.robot_file import load_servo_model
     from .servo import ServoParams
 
     arm = _load_arm(args.robot)
@@ -245,7 +246,7 @@ def cmd_emulate(args) -> int:
     ids = (*arm.servos.joint_ids, arm.gripper.servo_id)
     start = {}
     if args.at:
-        from .plan_io import load_plan
+        from .plans.plan_file import load_plan
 
         plan = load_plan(args.at)
         ticks = arm.servos.to_ticks(plan.stages[0].q[0]) if plan.stages else []
@@ -268,8 +269,8 @@ def cmd_emulate(args) -> int:
 
 
 def cmd_show_run(args) -> int:
-    from .execute.run_log import load_run_log
-    from .plotting import plot_run
+    from .hardware.execute.run_log import load_run_log
+    from .viz.arm_plots import plot_run
 
     print(f"wrote {plot_run(load_run_log(args.log), args.out)}")
     return 0
@@ -278,8 +279,8 @@ def cmd_show_run(args) -> int:
 def cmd_calibrate(args) -> int:
     from dataclasses import fields as dataclass_fields
 
-    from .execute.run_log import load_run_log
-    from .robot_file import load_servo_model
+    from .hardware.execute.run_log import load_run_log
+    from .robot.robot_file import load_servo_model
     from .servo import ServoParams
     from .servo.calibrate import fit_servo_model
 

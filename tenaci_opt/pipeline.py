@@ -5,18 +5,18 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .arm import Arm
-from .errors import PlanFileError
-from .plan import Plan, Verification
+from .core.errors import PlanFileError
 from .planners import PlanningProblem, get_planner
 from .planners.base import Planner
 from .planners.gripper_schedule import schedule_gripper, stretches_touching
+from .plans.plan import Plan, Verification
 from .program.task_file import Task, load_task
 from .program.tasks import Program, build_program, task_scene
-from .scene import Scene
+from .robot.arm import Arm
 from .task_planner.search import choose_stops
 from .task_planner.waypoints import stops_waypoints
 from .verify import verify_plan
+from .world.scene import Scene
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,7 +6,7 @@ import pytest
 
 matplotlib.use("Agg")
 
-from tenaci_opt import Arm  # noqa: E402
+from tenaci_opt import Arm
 
 DATA = Path(__file__).parent / "data"
 REPO = Path(__file__).parent.parent

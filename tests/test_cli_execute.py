@@ -13,10 +13,10 @@ from dataclasses import replace
 import pytest
 from PIL import Image
 
-from tenaci_opt.bus.emulator import BusEmulator
-from tenaci_opt.bus.emulator_process import EmulatorProcess
 from tenaci_opt.cli import main
-from tenaci_opt.plan_io import save_plan
+from tenaci_opt.hardware.emulator.emulator import BusEmulator
+from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
+from tenaci_opt.plans.plan_file import save_plan
 
 from .conftest import REPO
 

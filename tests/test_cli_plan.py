@@ -170,9 +170,9 @@ def test_verbose_says_what_the_planner_does(tmp_path):
 
     quiet, verbose = plan(), plan("-v")
     assert quiet.returncode == verbose.returncode == 0
-    assert "tenaci_opt.planners.optimised" not in quiet.stderr
+    assert "tenaci_opt.planners.optimised.planner" not in quiet.stderr
     said = [line for line in verbose.stderr.splitlines()
-            if line.startswith("tenaci_opt.planners.optimised: ")]
+            if line.startswith("tenaci_opt.planners.optimised.planner: ")]
     assert len(said) >= 6 and any(": optimised duration" in line for line in said)
 
 

@@ -9,12 +9,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tenaci_opt.errors import TenaciError
-from tenaci_opt.plan_io import load_plan, save_plan
+from tenaci_opt.core.errors import TenaciError
+from tenaci_opt.plans.plan_file import load_plan, save_plan
 from tenaci_opt.program.task_file import load_task
 from tenaci_opt.program.tasks import task_scene
-from tenaci_opt.robot_file import load_robot, load_servo_model
-from tenaci_opt.scene import load_scene
+from tenaci_opt.robot.robot_file import load_robot, load_servo_model
+from tenaci_opt.world.scene import load_scene
 
 from .conftest import REPO
 

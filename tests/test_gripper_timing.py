@@ -8,19 +8,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tenaci_opt.bus.emulator_process import EmulatorProcess
-from tenaci_opt.execute.errors import ExecutionFault
-from tenaci_opt.execute.executor import Executor, ExecutorSettings
-from tenaci_opt.execute.run_log import load_run_log
-from tenaci_opt.plan import GripperAction
-from tenaci_opt.plan_io import load_plan, save_plan
+from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
+from tenaci_opt.hardware.execute.errors import ExecutionFault
+from tenaci_opt.hardware.execute.executor import Executor, ExecutorSettings
+from tenaci_opt.hardware.execute.run_log import load_run_log
 from tenaci_opt.planners.gripper_schedule import (
     _scheduled,
     clear_opening,
     pregrasp_opening,
     schedule_gripper,
 )
-from tenaci_opt.scene import CUBE_SIZE
+from tenaci_opt.plans.plan import GripperAction
+from tenaci_opt.plans.plan_file import load_plan, save_plan
 from tenaci_opt.servo import ProfileRegisters
 from tenaci_opt.servo.gripper_motion import (
     GRIP_SHARE,
@@ -32,7 +31,8 @@ from tenaci_opt.servo.gripper_motion import (
     squeeze_current,
 )
 from tenaci_opt.verify import verify_plan
-from tenaci_opt.verify.events import replay
+from tenaci_opt.world.replay import replay
+from tenaci_opt.world.scene import CUBE_SIZE
 
 from .conftest import REPO
 
@@ -221,9 +221,9 @@ def test_the_reference_program_keeps_its_gripper(planned, arm, planner):
 
 
 def test_the_emulated_fingers_close_on_each_object_in_turn(arm):
-    from tenaci_opt.bus.emulator import BusEmulator
-    from tenaci_opt.execute.port import open_port
-    from tenaci_opt.execute.servo_bus import ServoBus
+    from tenaci_opt.hardware.emulator.emulator import BusEmulator
+    from tenaci_opt.hardware.execute.port import open_port
+    from tenaci_opt.hardware.execute.servo_bus import ServoBus
 
     gripper = arm.gripper
     widths = (0.030, CUBE_SIZE)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tenaci_opt.derivatives import stage_derivatives
-from tenaci_opt.plan_io import load_plan, save_plan
+from tenaci_opt.plans.derivatives import stage_derivatives
+from tenaci_opt.plans.plan_file import load_plan, save_plan
 
 from .conftest import COURSEWORK_TASKS, TASKS
 

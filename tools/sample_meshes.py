@@ -1,5 +1,5 @@
 """Make `tenaci_opt/data/link_surfaces.npz`: the official ROBOTIS meshes as the self-collision
-check (`tenaci_opt.self_collision`) uses them.
+check (`tenaci_opt.world.self_collision`) uses them.
 
 Run once, from the repository, with the meshes' folder (open_manipulator_x_description/meshes)
 and libigl installed (`pip install libigl`, for its signed distances):
@@ -9,7 +9,7 @@ and libigl installed (`pip install libigl`, for its signed distances):
 For every body it stores points on the mesh's surface (its vertices, and points spread evenly
 over it, `SPACING` apart), and, where the mesh is closed, its signed distance on a grid
 (`GRID` apart, reaching `REACH` beyond the mesh). Both are in metres, in the body frames of
-`tenaci_opt.robot_geometry`. It then tabulates how far the elbow may fold before the forearm
+`tenaci_opt.robot.collision_bodies`. It then tabulates how far the elbow may fold before the forearm
 meets the shoulder, for the planners. The seed is fixed, so the file is made the same each
 time.
 """
@@ -24,11 +24,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from tenaci_opt.arm import Arm
-from tenaci_opt.atomic_io import write_bytes_atomic
-from tenaci_opt.mesh_loader import load_robotis_meshes
-from tenaci_opt.robot_geometry import body_frames
-from tenaci_opt.self_collision import (
+from tenaci_opt import Arm
+from tenaci_opt.core import write_bytes_atomic
+from tenaci_opt.robot import body_frames, load_robotis_meshes
+from tenaci_opt.world.self_collision import (
     FOLD_STEP,
     GRID,
     REACH,

@@ -10,7 +10,7 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ConfigFileError, TenaciError, UnreachableError
+from ..core.errors import ConfigFileError, TenaciError, UnreachableError
 from ..task_planner.search import TaskInfeasibleError
 from .rows import Row
 
@@ -32,17 +32,18 @@ def plan_file_name(problem: str, planner: str) -> str:
 def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobResult:
     import json
 
-    from ..arm import Arm
     from ..pipeline import plan_task
-    from ..plan_io import plan_to_dict
+    from ..plans.plan_file import plan_to_dict
     from ..program.task_file import load_task
+    from ..robot.arm import Arm
+    from ..robot.robot_file import load_robot
 
     name = problem_name(task_path)
     started = time.perf_counter()
     kind, plan_json = "?", None
     try:
         kind = load_task(task_path).kind
-        arm = Arm.from_toml(robot) if robot else Arm.default()
+        arm = load_robot(robot) if robot else Arm.default()
         plan = plan_task(task_path, _one_core(planner), arm).plan
         plan_json = json.dumps(plan_to_dict(plan), indent=1, allow_nan=False) + "\n"
         clearance = plan.verification.details.get("clearance", {}).get("min_clearance", {})
@@ -77,7 +78,7 @@ def _one_core(planner: str):
     batch already runs a job per core (the plans are the same either way)."""
     if planner != "optimised":
         return planner
-    from ..optimise.solve import OptimiserSettings
-    from ..planners.optimised import OptimisedPlanner
+    from ..planners.optimised.planner import OptimisedPlanner
+    from ..planners.optimised.solve import OptimiserSettings
 
     return OptimisedPlanner(OptimiserSettings(threads=1))

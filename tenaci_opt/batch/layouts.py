@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..arm import Arm
-from ..atomic_io import write_text_atomic
-from ..errors import InvalidInputError, UnreachableError
+from ..core.atomic_io import write_text_atomic
+from ..core.errors import InvalidInputError, UnreachableError
 from ..program.task_file import load_task
 from ..program.tasks import build_program
+from ..robot.arm import Arm
 
 GRID = 0.025  # m, the plate's holes
 X_RANGE = (-0.2, 0.2)

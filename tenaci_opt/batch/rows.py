@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_io import write_text_atomic
+from ..core.atomic_io import write_text_atomic
 
 STATUSES = ("ok", "verify-failed", "unreachable", "infeasible", "invalid-task", "error",
             "crash")

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..atomic_io import OutputError, write_text_atomic
-from ..errors import InvalidInputError, TenaciError
+from ..core.atomic_io import OutputError, write_text_atomic
+from ..core.errors import InvalidInputError, TenaciError
 from .job import JobResult, plan_problem, problem_name
 from .rows import Row, load_row, row_path, save_row, write_summary
 

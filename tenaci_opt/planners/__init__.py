@@ -1,5 +1,15 @@
-"""Planners: strategies that turn waypoints into a Plan, behind one interface."""
+"""Planners: strategies that turn waypoints into a Plan, behind one interface, listed by name
+in `planners.registry`."""
 
-from .base import Planner, PlanningProblem, get_planner, planner_names
+from .base import Planner, PlanningProblem
+from .gripper_schedule import GripperTimingError, schedule_gripper
+from .registry import get_planner, planner_names
 
-__all__ = ["PlanningProblem", "Planner", "get_planner", "planner_names"]
+__all__ = [
+    "get_planner",
+    "GripperTimingError",
+    "Planner",
+    "planner_names",
+    "PlanningProblem",
+    "schedule_gripper",
+]

@@ -1,16 +1,14 @@
-"""The planner interface and the registry of planners by name."""
+"""The planner interface: the problem every planner gets, and what it must offer."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from ..arm import Arm
-from ..errors import InvalidInputError
-from ..plan import Plan
-from ..scene import Scene
-from ..waypoint import Waypoint
+from ..plans.plan import Plan
+from ..plans.waypoint import Waypoint
+from ..robot.arm import Arm
+from ..world.scene import Scene
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,27 +30,3 @@ class Planner(Protocol):
     default_margin: float  # m of clearance its plans are verified against by default
 
     def plan(self, problem: PlanningProblem) -> Plan: ...
-
-
-_REGISTRY: dict[str, Callable[[], Planner]] = {}
-
-
-def register(name: str):
-    def decorate(factory):
-        _REGISTRY[name] = factory
-        return factory
-
-    return decorate
-
-
-def planner_names() -> list[str]:
-    from . import baseline, baseline_scaled, optimised  # noqa: F401  (they register themselves)
-
-    return sorted(_REGISTRY)
-
-
-def get_planner(name: str) -> Planner:
-    names = planner_names()
-    if name not in _REGISTRY:
-        raise InvalidInputError(f"unknown planner {name!r}; allowed: {names}")
-    return _REGISTRY[name]()

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from ..plan import Plan
-from ..staging import waypoints_to_stages
-from .base import PlanningProblem, register
+from ..plans.plan import Plan
+from .base import PlanningProblem
+from .staging import waypoints_to_stages
 
 
-@register("baseline")
 class BaselinePlanner:
     name = "baseline"
     default_period = 0.05  # the reference's

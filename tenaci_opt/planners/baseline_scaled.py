@@ -2,7 +2,7 @@
 shortest that keeps the arm's velocity and acceleration limits (the fair yardstick).
 
 Under a time scale s, velocities scale as 1/s and accelerations as 1/s^2 in both measures of
-`tenaci_opt.derivatives`, so s = max(peak_v / v_max, sqrt(peak_a / a_max)) over the joints is
+`tenaci_opt.plans.derivatives`, so s = max(peak_v / v_max, sqrt(peak_a / a_max)) over the joints is
 exact: the scaled stage meets the tighter of the two limits with equality.
 """
 
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derivatives import stage_derivatives
-from ..plan import Plan, Stage
-from .base import PlanningProblem, register
+from ..plans.derivatives import stage_derivatives
+from ..plans.plan import Plan, Stage
+from .base import PlanningProblem
 from .baseline import BaselinePlanner
 
 
@@ -24,7 +24,6 @@ def velocity_acceleration_scale(stage: Stage, velocity, acceleration) -> float:
     return scale if scale > 0 else 1.0
 
 
-@register("baseline-scaled")
 class BaselineScaledPlanner:
     name = "baseline-scaled"
     default_period = BaselinePlanner.default_period

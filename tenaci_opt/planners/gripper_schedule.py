@@ -18,12 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..arm import Arm
-from ..errors import InvalidInputError, TenaciError
-from ..gripper import FINGER_OPEN_M
-from ..plan import GripperAction, Plan, Verification
-from ..robot_geometry import GRIPPER_BODIES
-from ..scene import Scene
+from ..core.errors import InvalidInputError, TenaciError
+from ..plans.plan import GripperAction, Plan, Verification
+from ..robot.arm import Arm
+from ..robot.collision_bodies import GRIPPER_BODIES
+from ..robot.gripper import FINGER_OPEN_M
+from ..robot.servo_params import BITS_PER_BYTE, STATUS_PACKET
 from ..servo import ServoParams
 from ..servo.gripper_motion import (
     GRASP,
@@ -37,8 +37,8 @@ from ..servo.gripper_motion import (
     grasp_end,
     opening_per_tick,
 )
-from ..servo.params import BITS_PER_BYTE, STATUS_PACKET
-from ..streaming import REFERENCE_REGISTERS, StreamSettings
+from ..servo.streaming import REFERENCE_REGISTERS, StreamSettings
+from ..world.scene import Scene
 
 PREGRASP_CLEARANCE = 0.003  # m each side of a cube: the holder's 2 mm of play and 1 to spare
 RELEASE_CLEARANCE = 0.001  # m each side the pads leave a released cube before the arm goes
@@ -103,7 +103,7 @@ def schedule_gripper(plan: Plan, arm: Arm, scene: Scene, style: str = "fast",
     the module says), for an executor streaming at `period`. Between a release and the next
     grasp the fingers keep one opening: the program's in the stretches `wide` names (by the
     stage of the release that starts them; -1: from the start), the narrow one elsewhere."""
-    from ..verify.events import replay
+    from ..world.replay import replay
 
     if style not in STYLES:
         raise InvalidInputError(f"gripper style {style!r}: allowed {list(STYLES)}")
@@ -116,7 +116,7 @@ def stretches_touching(plan: Plan, arm: Arm, scene: Scene, verification: Verific
                        ) -> frozenset[int]:
     """The narrow stretches of a "fast" `plan` in which its `verification` found the
     fingers touching something: those to give the program's opening."""
-    from ..verify.events import replay
+    from ..world.replay import replay
 
     events = replay(plan, arm, scene).events
     stretches = _stretches(plan, events)

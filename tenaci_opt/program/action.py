@@ -7,12 +7,12 @@ from typing import Protocol
 
 import numpy as np
 
-from ..arm import Arm
-from ..errors import UnreachableError
-from ..waypoint import Role, Waypoint
+from ..core.errors import UnreachableError
+from ..plans.waypoint import Role, Waypoint
+from ..robot.arm import Arm
+from ..world.world_state import WorldState
 from .params import BaselineParams
 from .reach import explain, orientation_search
-from .world import WorldState
 
 
 @dataclass(frozen=True)

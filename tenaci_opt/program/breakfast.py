@@ -6,8 +6,8 @@ The scene (scenes/kitchen.toml) names the props used here.
 
 from __future__ import annotations
 
-from ..errors import InvalidInputError
-from ..scene import Scene
+from ..core.errors import InvalidInputError
+from ..world.scene import Scene
 from .action import Action
 from .draw_actions import DrawStrokes, PickPen
 from .lettering import sheet_text_strokes

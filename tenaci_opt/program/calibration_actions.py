@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..world.world_state import WorldState
 from .action import ProgramContext, pose
-from .world import WorldState
 
 MOVE_TIME = 1.5  # s the reference's program gives each move; the optimiser plans its own
 

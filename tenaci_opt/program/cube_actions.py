@@ -7,8 +7,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import UnreachableError
-from ..waypoint import Role, Waypoint
+from ..core.errors import UnreachableError
+from ..plans.waypoint import Role, Waypoint
+from ..world.world_state import WorldState
 from .action import ProgramContext, pose
 from .faces import FACE_AFTER, Rotation
 from .params import (
@@ -20,7 +21,6 @@ from .params import (
     Approach,
 )
 from .reach import orientation_search, radial_offset
-from .world import WorldState
 
 
 @dataclass(frozen=True)

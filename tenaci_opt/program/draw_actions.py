@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..waypoint import Role, Waypoint
+from ..plans.waypoint import Role, Waypoint
+from ..world.world_state import WorldState
 from .action import ProgramContext, pose
 from .params import DOWN, STRAIGHT
 from .strokes import Arc, Stroke, stroke_points, stroke_start
-from .world import WorldState
 
 PEN = "pen"
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 from collections import deque
 from typing import Literal
 
-from ..errors import InvalidInputError
-from ..scene import RED_FACES
+from ..core.errors import InvalidInputError
+from ..world.scene import RED_FACES
 
 Rotation = Literal["pick_down_place_straight", "pick_straight_place_down"]
 ROTATIONS: tuple[Rotation, ...] = ("pick_down_place_straight", "pick_straight_place_down")

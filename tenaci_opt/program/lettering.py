@@ -3,7 +3,7 @@ O a full circle, every other letter lines)."""
 
 from __future__ import annotations
 
-from ..errors import InvalidInputError
+from ..core.errors import InvalidInputError
 from .strokes import Arc, Line, Stroke
 
 # Each glyph in a box of height 1: (advance width, strokes in glyph units).

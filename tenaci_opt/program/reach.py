@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from ..arm import Arm
-from ..errors import UnreachableError
+from ..core.errors import UnreachableError
+from ..robot.arm import Arm
 from .params import BaselineParams
 
 
@@ -55,6 +55,6 @@ def radial_offset(arm: Arm, x: float, y: float, d: float, away: bool = False):
 
 def explain(arm: Arm, pose) -> tuple[str, str]:
     """(reason, detail) of an unreachable pose."""
-    from ..branches import explain_unreachable
+    from ..robot.branches import explain_unreachable
 
     return explain_unreachable(arm.ik(np.asarray(pose, float)), arm.limits)

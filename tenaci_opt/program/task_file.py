@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from ..errors import ConfigFileError
-from ..scene import CUBE_SIZE, RED_FACES
-from ..toml_fields import TomlTable
+from ..core.errors import ConfigFileError
+from ..core.toml_fields import TomlTable
+from ..world.scene import CUBE_SIZE, RED_FACES
 from .strokes import Arc, Line, Stroke
 
 TaskKind = Literal["move", "rotate", "stack", "draw", "breakfast", "calibrate"]

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..arm import HOME_POSE, Arm
-from ..errors import TenaciError, UnreachableError
-from ..scene import Scene, load_scene, make_cube, make_holder, validate_layout
-from ..waypoint import Waypoint
+from ..core.errors import TenaciError, UnreachableError
+from ..plans.waypoint import Waypoint
+from ..robot.arm import HOME_POSE, Arm
+from ..world.scene import Scene, load_scene, make_cube, make_holder, validate_layout
+from ..world.world_state import WorldState
 from .action import Action, ProgramContext
 from .breakfast import breakfast_program
 from .calibration_actions import VisitPoses
@@ -26,7 +27,6 @@ from .lettering import sheet_text_strokes
 from .params import BaselineParams
 from .strokes import stroke_points
 from .task_file import Task, TaskFileError
-from .world import WorldState
 
 
 @dataclass(frozen=True, eq=False)

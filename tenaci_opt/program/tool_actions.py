@@ -7,12 +7,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..scene import radial_yaw
-from ..shapes import transform
-from ..waypoint import Role
+from ..core.shapes import transform
+from ..plans.waypoint import Role
+from ..world.scene import radial_yaw
+from ..world.world_state import WorldState, support_height
 from .action import ProgramContext, pose
 from .params import DOWN
-from .world import WorldState, support_height
 
 APPROACH_RISE = 0.04  # above the grip height, for the vertical approach and retreat
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from .params import PER_JOINT, RATED_VOLTAGE, ServoParams, loop_gain
+from ..core.errors import InvalidInputError
+from ..robot.servo_params import PER_JOINT, RATED_VOLTAGE, ServoParams, loop_gain
 
 P_GAIN = 800  # the ROBOTIS default Position P Gain, which the lab kept
 

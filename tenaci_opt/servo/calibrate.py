@@ -10,12 +10,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..arm import Arm
-from ..errors import InvalidInputError
-from ..validation import finite_array, require_increasing
+from ..core.errors import InvalidInputError
+from ..core.validation import finite_array, require_increasing
+from ..robot.arm import Arm
+from ..robot.servo_params import ServoParams
 from .loads import LoadTimeline, joint_loads
 from .model import CommandStream, simulate
-from .params import ServoParams
 
 FITTED = ("position_gain", "velocity_time_constant", "latency", "backlash")
 UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets the sag

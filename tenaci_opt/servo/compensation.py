@@ -18,9 +18,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from ..core.errors import InvalidInputError
+from ..robot.servo_params import ServoParams
 from .model import LASH_TORQUE, CommandStream
-from .params import ServoParams
 
 REVERSAL_SPEED = 1e-3  # rad/s: slower goals are standing, not reversing
 

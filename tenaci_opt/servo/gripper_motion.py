@@ -19,15 +19,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from ..gripper import (
+from ..core.errors import InvalidInputError
+from ..robot.gripper import (
     FINGER_CLOSED_M,
     FINGER_OPEN_M,
     opening_from_servo_angle,
     servo_angle_from_opening,
 )
+from ..robot.servo_params import TICK, ServoParams
 from .model import ServoDynamics
-from .params import TICK, ServoParams
 from .profile import MAX_REGISTER, ProfileRegisters
 
 TORQUE_PER_AMP = 4.1 / 2.3  # N m/A: the XM430-W350's stall torque over its stall current, 12 V
@@ -73,7 +73,7 @@ class GripperResponse:
 def contact_opening(width: float) -> float:
     """The opening (m per finger) at which the pads meet the faces of an object `width` m
     across."""
-    from ..robot_geometry import opening_touching
+    from ..robot.collision_bodies import opening_touching
 
     return opening_touching(width / 2)
 

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
-from ..errors import InvalidInputError
-from ..plan import Plan
-from ..robot_geometry import body_frames, tcp_from_link5
-from ..trajectory import PlanTrajectory
-from ..validation import finite_array, require_increasing
-from .params import ServoParams
+from ..core.errors import InvalidInputError
+from ..core.validation import finite_array, require_increasing
+from ..plans.plan import Plan
+from ..plans.trajectory import PlanTrajectory
+from ..robot.arm import Arm
+from ..robot.collision_bodies import body_frames, tcp_from_link5
+from ..robot.servo_params import ServoParams
 
 GRAVITY = 9.81  # m/s^2
 # kg, and the centre of mass (m) in the link's own frame: the ROBOTIS description's inertials

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from ..validation import finite_array, require_increasing
-from .params import TICK, ServoParams
+from ..core.errors import InvalidInputError
+from ..core.validation import finite_array, require_increasing
+from ..robot.servo_params import TICK, ServoParams
 from .profile import Profile, ProfileRegisters
 
 # N m: a joint loaded less than this floats inside its gears' play (the gearbox's friction,

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from ..core.errors import InvalidInputError
 
 MAX_REGISTER = 32737  # ms, both registers (e-Manual range)
 ProfileShape = Literal["step", "rectangular", "triangular", "trapezoidal"]

@@ -4,4 +4,4 @@ searched against the world (docs/task-planner.md)."""
 from .search import TaskInfeasibleError, TaskStops, choose_stops
 from .waypoints import stops_waypoints
 
-__all__ = ["TaskInfeasibleError", "TaskStops", "choose_stops", "stops_waypoints"]
+__all__ = ["choose_stops", "stops_waypoints", "TaskInfeasibleError", "TaskStops"]

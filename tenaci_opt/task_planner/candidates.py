@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
-from ..ik import BRANCH_NAMES
+from ..robot.arm import Arm
+from ..robot.ik import BRANCH_NAMES
 from .estimate import travel_bound
 from .grip import (
     GRIP_STEP,

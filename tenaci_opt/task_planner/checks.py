@@ -10,13 +10,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..arm import Arm
-from ..collision import CONTACT_TOLERANCE
-from ..dh import OPENMANIPULATOR_X_DH
-from ..robot_geometry import opening_touching
-from ..scene import CUBE_SIZE, SceneObject
-from ..self_collision import elbow_fold_limit
-from ..shapes import transform
+from ..core.shapes import transform
+from ..robot.arm import Arm
+from ..robot.collision_bodies import opening_touching
+from ..robot.dh import OPENMANIPULATOR_X_DH
+from ..world.collision import CONTACT_TOLERANCE
+from ..world.scene import CUBE_SIZE, SceneObject
+from ..world.self_collision import elbow_fold_limit
 from .candidates import LEG_HEIGHTS, Candidate, Pool, around, enumerate_candidates
 from .contacts import (
     AT_STOP,

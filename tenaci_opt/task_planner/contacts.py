@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from ..arm import Arm
-from ..box_overlap import TOUCHING, penetration, separated
-from ..collision import (
+from ..core.box_overlap import TOUCHING, penetration, separated
+from ..robot.arm import Arm
+from ..robot.collision_bodies import GRIPPER_BODIES, body_primitives
+from ..world.collision import (
     ALWAYS_ALLOWED,
     CONTACT_TOLERANCE,
     FLOOR,
@@ -27,8 +28,7 @@ from ..collision import (
     solids_distance,
     static_solids,
 )
-from ..robot_geometry import GRIPPER_BODIES, body_primitives
-from ..scene import SceneObject
+from ..world.scene import SceneObject
 
 AT_STOP = 1e-5  # m from everything else at the stop itself: not touching, as the verification
 LEG_BUFFER = 0.0005  # m from everything else along a stop's legs

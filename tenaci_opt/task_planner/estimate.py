@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from ruckig import InputParameter, Ruckig, Trajectory
 
-from ..limits import JointLimits
+from ..robot.limits import JointLimits
 
 
 def rest_to_rest(limits: JointLimits, q0, q1) -> float:

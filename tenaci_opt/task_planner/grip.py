@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot_geometry import FINGER_X, LEFT_FINGER_BOXES, tcp_from_link5
-from ..scene import CUBE_SIZE
-from ..verify.events import GRASP_REACH
+from ..robot.collision_bodies import FINGER_X, LEFT_FINGER_BOXES, tcp_from_link5
+from ..world.replay import GRASP_REACH
+from ..world.scene import CUBE_SIZE
 
 # The finger pad in the TCP frame (m): along the gripper (tip at +x) and across it (link5 z).
 _pad = LEFT_FINGER_BOXES[1]

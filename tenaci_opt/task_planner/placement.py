@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 
-from ..arm import Arm
-from ..collision import CONTACT_TOLERANCE
-from ..errors import TenaciError
+from ..core.errors import TenaciError
 from ..program.task_file import Task
 from ..program.tasks import Program, build_program
-from ..robot_geometry import link5_frame
-from ..scene import CUBE_SIZE
+from ..robot.arm import Arm
+from ..robot.collision_bodies import link5_frame
+from ..world.collision import CONTACT_TOLERANCE
+from ..world.scene import CUBE_SIZE
 from .candidates import Candidate, legs_above
 from .grip import Grip, face_cover
 from .transfer import MAX_TILT, TURN, Transfer, radial_frame

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import HOME_POSE, Arm
+from ..robot.arm import HOME_POSE, Arm
 from .candidates import Candidate
 from .checks import Checked
 from .estimate import rest_to_rest

@@ -19,15 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
-from ..errors import TenaciError
+from ..core.errors import TenaciError
 from ..program.faces import FACE_AFTER, ROTATIONS, Rotation
 from ..program.goals import CubeGoal, task_goals
 from ..program.task_file import Task
 from ..program.tasks import Program, task_scene
-from ..program.world import support_height
-from ..scene import Scene, SceneObject
-from ..verify.events import supports
+from ..robot.arm import Arm
+from ..world.replay import supports
+from ..world.scene import Scene, SceneObject
+from ..world.world_state import support_height
 from .candidates import Candidate
 from .checks import Checked, Grasps, clear_candidates
 from .placement import reference_candidate, reference_transfers

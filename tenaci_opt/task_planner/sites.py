@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 
-from ..arm import Arm
 from ..program.params import FACING_DOWN, FACING_STRAIGHT
-from ..scene import Scene
+from ..robot.arm import Arm
+from ..world.scene import Scene
 
 GRID = 0.025  # m: the plate's holes
 REACH = (0.12, 0.26)  # m from joint 1

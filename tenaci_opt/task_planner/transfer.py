@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.shapes import transform
 from ..program.faces import Rotation
-from ..scene import CUBE_SIZE, SceneObject, radial_yaw
-from ..shapes import transform
+from ..world.scene import CUBE_SIZE, SceneObject, radial_yaw
 
 # The turn about the fingers' axis (rad, as the pitch rises) of each rotation action.
 TURN: dict[Rotation, float] = {"pick_down_place_straight": math.pi / 2,

@@ -4,11 +4,11 @@ retreat, with the reference's cube-avoidance bounces between far-apart waypoints
 
 from __future__ import annotations
 
-from ..arm import HOME_POSE, Arm
+from ..plans.waypoint import Role, Waypoint
 from ..program.action import ProgramContext
 from ..program.cube_actions import avoidance_bounces
 from ..program.params import MOVE_TIMES, BaselineParams
-from ..waypoint import Role, Waypoint
+from ..robot.arm import HOME_POSE, Arm
 from .candidates import LEG_HEIGHTS
 from .search import TaskStops
 

@@ -15,12 +15,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..arm import Arm
-from ..collision import CollisionWorld, robot_solids
-from ..plan import Plan
-from ..scene import Scene
-from ..self_collision import SELF_TOLERANCE, SelfCollision
-from .events import Replay, replay
+from ..plans.plan import Plan
+from ..robot.arm import Arm
+from ..world.collision import CollisionWorld, robot_solids
+from ..world.replay import Replay, replay
+from ..world.scene import Scene
+from ..world.self_collision import SELF_TOLERANCE, SelfCollision
 from .gripper_check import FingerSweep
 
 ROUNDING = 1e-9  # m: surfaces placed exactly against each other (a gripper on the board)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..plan import Plan
+from ..plans.plan import Plan
 from ..servo import ProfileRegisters, ServoParams
 from ..servo.gripper_motion import (
     GRASP,
@@ -25,7 +25,7 @@ from ..servo.gripper_motion import (
     grasp_end,
     simulate_gripper,
 )
-from .events import Replay
+from ..world.replay import Replay
 
 WIDTH_TOLERANCE = 0.0005  # m between the plan's width of an object and the world's
 RELEASE_GAP = 0.0005  # m the pads must have left a released object's faces by, at least

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derivatives import dense_positions, stage_derivatives
-from ..limits import JointLimits
-from ..plan import Plan
+from ..plans.derivatives import dense_positions, stage_derivatives
+from ..plans.plan import Plan
+from ..robot.limits import JointLimits
 
 ORDERS = ("velocity", "acceleration", "jerk")
 # Jerk is judged on the set-points only, what the servos are sent: the dense resample's cubic

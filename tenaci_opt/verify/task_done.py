@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..program.goals import CubeGoal
-from .events import Replay, red_face, supports
+from ..world.replay import Replay, red_face, supports
 
 PLACE_TOLERANCE = 0.002  # m from the finish, in x and y
 UPRIGHT = math.radians(1.0)  # rad from upright

@@ -1,0 +1,33 @@
+"""Studies built on the planners: the report's squares and the drawing's accuracy-time
+trade-off over the servo model's band."""
+
+from .drawing_tradeoff import (
+    VISIBLE,
+    TrackingBound,
+    TrackingBoundError,
+    TradeoffPoint,
+    baseline_point,
+    coursework_scale,
+    drawing_band,
+    drawing_params,
+    fastest_within,
+    optimised_point,
+    simulated_drawing,
+)
+from .squares import TracedSquare, trace_all_squares
+
+__all__ = [
+    "VISIBLE",
+    "coursework_scale",
+    "baseline_point",
+    "drawing_band",
+    "drawing_params",
+    "fastest_within",
+    "optimised_point",
+    "simulated_drawing",
+    "trace_all_squares",
+    "TracedSquare",
+    "TrackingBound",
+    "TrackingBoundError",
+    "TradeoffPoint",
+]

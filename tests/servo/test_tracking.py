@@ -1,0 +1,204 @@
+"""Tracking metrics and the drawing trade-off."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tenaci_opt.core.errors import InvalidInputError
+from tenaci_opt.pipeline import plan_task
+from tenaci_opt.planners.optimised.motions import ends_stroke
+from tenaci_opt.planners.optimised.planner import OptimisedPlanner
+from tenaci_opt.planners.optimised.solve import OptimiserSettings
+from tenaci_opt.plans.trajectory import PlanTrajectory
+from tenaci_opt.plans.waypoint import Role
+from tenaci_opt.program.params import BaselineParams
+from tenaci_opt.robot.collision_bodies import body_frames
+from tenaci_opt.servo import simulate
+from tenaci_opt.servo.model import ServoResponse
+from tenaci_opt.servo.streaming import stream_plan
+from tenaci_opt.servo.tracking import (
+    INKS,
+    _distance_to_polylines,
+    drawing_accuracy,
+    pen_tip_in_link5,
+    stop_accuracy,
+    stroke_accuracy,
+)
+from tenaci_opt.studies.drawing_tradeoff import (
+    TrackingBound,
+    TrackingBoundError,
+    baseline_point,
+    coursework_scale,
+    fastest_within,
+    optimised_point,
+)
+
+from ..conftest import REPO
+
+DRAWING = REPO / "tasks" / "3-demo-day.toml"
+
+
+def ideal(plan) -> ServoResponse:
+    """Servos that do exactly what the plan says."""
+    trajectory = PlanTrajectory.of(plan)
+    t = np.arange(0.0, trajectory.duration, 0.001)
+    q = trajectory.state(t)[0]
+    return ServoResponse(t, q, np.zeros_like(q), q)
+
+
+def test_the_optimised_strokes_stay_within_their_tolerance(planned, arm):
+    """Densely, not only at the drawing points: 0.5 mm corridor for the TCP, 2 mrad of pitch
+    on a 78 mm pen."""
+    plan = planned(DRAWING, "optimised").plan
+    accuracy = drawing_accuracy(arm, plan, ideal(plan))
+    assert accuracy.samples > 100
+    assert accuracy.max_mm <= 0.5 + 78 * 0.002 + 0.01
+
+
+def line_deviation_mm(arm, plan) -> float:
+    """The largest distance (mm) of the planned pen tip from the demo-day pattern's lines AB,
+    BC, CD while it draws them (away from the arc DE)."""
+    lines = np.array([[-0.175, 0.100], [-0.175, 0.200], [-0.125, 0.150], [-0.175, 0.150]])
+    drawing = [k for k, s in enumerate(plan.stages)
+               if plan.waypoints[s.waypoint].role is Role.PASS_THROUGH]  # corner to corner
+    t = np.arange(plan.stage_starts[drawing[0]], plan.stage_ends[drawing[-1]], 0.001)
+    q = PlanTrajectory.of(plan).state(t)[0]
+    tips = (body_frames(arm, q, 0.0).frames["link5"] @ pen_tip_in_link5(arm, plan))[:, :2]
+    off_arc = np.abs(np.linalg.norm(tips - [-0.175, 0.175], axis=1) - 0.025) > 1.5e-3
+    distance = _distance_to_polylines(tips, [lines])
+    return float(distance[off_arc & (distance < 1e-3)].max()) * 1000
+
+
+def test_slow_enough_the_lines_between_corners_are_drawn_exactly(planned, arm):
+    """Where moving the set-points onto the lines keeps the limits (here at 0.3 of the pace),
+    the pen draws the lines between the corners it stops at exactly; at full pace it uses
+    its corridor."""
+    fast = planned(DRAWING, "optimised").plan
+    slow_planner = OptimisedPlanner(replace(OptimiserSettings(), drawing_pace=0.3))
+    slow = plan_task(DRAWING, slow_planner, arm).plan
+    assert slow.verification.passed, slow.verification.summary
+    assert line_deviation_mm(arm, slow) < 0.005
+    assert line_deviation_mm(arm, fast) > 0.1
+
+
+# m: the legs' tolerance, which holds the pen's tip (not the TCP) on its vertical
+STRAIGHT = OptimiserSettings().pen_leg_tolerance + 1e-6
+
+
+def test_between_strokes_the_pen_lifts_straight_up_clear_of_the_paper_and_no_higher(
+        planned, arm):
+    """The reference lifts the pen 50 mm between strokes and stops up there; the optimiser
+    rests on a stroke's last point, lifts the pen 2 mm straight up, and on its way to the next
+    stroke takes the tip to the margin above the paper, then lands it straight down there
+    without having stopped. The legs hold the tip, not the TCP: the pen tilts about its tip
+    on them, more than a stroke's pitch tolerance allows, and the tip still goes straight."""
+    plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
+    assert plan.verification.passed, plan.verification.summary
+    settings = OptimiserSettings()
+    tip_local = pen_tip_in_link5(arm, plan)
+    lifts = [after for before, after in zip(plan.stages, plan.stages[1:], strict=False)
+             if ends_stroke(plan.waypoints, before.waypoint)]
+    pen_downs = sum(w.name.endswith("pen down") for w in plan.waypoints)
+    assert len(lifts) == pen_downs  # after every stroke: to the next one, or the last lift
+    tilts = []
+    for stage in lifts:
+        tip = (body_frames(arm, stage.q, 0.0).frames["link5"] @ tip_local)[:, :3]
+        on_leg = np.arange(len(tip)) < np.argmax(tip[:, 2] >= settings.pen_leg)
+        tilts.append(np.abs(arm.pose(stage.q[on_leg])[:, 3] - arm.pose(stage.q[0])[3]).max())
+        from_start = np.linalg.norm(tip[:, :2] - tip[0, :2], axis=1)
+        inking = tip[:, 2] <= INKS
+        leaving = np.arange(len(tip)) < np.argmax(~inking)
+        assert from_start[leaving].max(initial=0.0) <= STRAIGHT  # up
+        if plan.waypoints[stage.waypoint].name.endswith("pen down"):
+            to_end = np.linalg.norm(tip[:, :2] - tip[-1, :2], axis=1)
+            landing = np.arange(len(tip)) > len(tip) - 1 - np.argmax(~inking[::-1])
+            assert to_end[landing].max(initial=0.0) <= STRAIGHT  # down
+            travelling = (from_start > 1e-3) & (to_end > 1e-3)  # off the legs
+            assert travelling.any() and tip[travelling, 2].min() >= settings.pen_leg
+            assert settings.margin <= tip[:, 2].max() < BaselineParams().pen_lift / 2
+    assert max(tilts) > 2 * settings.tolerance_pitch
+
+
+def test_the_modelled_servos_draw_worse_than_the_plan_and_better_when_slower(planned, arm):
+    fast, slow = (baseline_point(DRAWING, arm, period=0.05,
+                                 scale=coursework_scale(DRAWING, arm, 0.05, seconds))
+                  for seconds in (7.0, 27.0))  # as the coursework's bus took them
+    assert slow.task_time == pytest.approx(27.0, rel=0.01)
+    assert fast.task_time == pytest.approx(7.0, rel=0.05)  # set-points come in whole stages
+    assert slow.nominal.shape_rms_mm < fast.nominal.shape_rms_mm / 1.5
+    assert slow.nominal.shape_max_mm < fast.nominal.shape_max_mm / 2
+    # gravity sags the whole drawing by millimetres, fast or slow
+    assert min(fast.nominal.shift_mm, slow.nominal.shift_mm) > 2.0
+    plan = planned(DRAWING, "baseline").plan  # the same set-points, followed exactly
+    assert drawing_accuracy(arm, plan, ideal(plan)).rms_mm < fast.rms_mm / 10
+
+
+def test_a_plan_without_drawing_has_no_drawing_accuracy(planned, arm):
+    plan = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised").plan
+    with pytest.raises(InvalidInputError, match="draws nothing"):
+        drawing_accuracy(arm, plan, ideal(plan))
+
+
+def test_stops_report_deviation_and_settling(planned, arm):
+    plan = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised").plan
+    streamed = stream_plan(plan, arm.limits)
+    stops = stop_accuracy(arm, plan, simulate(streamed.command), streamed.stream_time)
+    assert [s.name for s in stops] == [w.name for w in plan.waypoints
+                                       if w.role.value == "stop" and w.name != "start"]
+    # the stream holds at each grasp and release: the arm gets there, and settles
+    assert all(s.deviation_mm < 20 and s.settling_time < 0.3 for s in stops), stops
+    perfect = stop_accuracy(arm, plan, ideal(plan))
+    assert max(s.deviation_mm for s in perfect) < 0.1
+
+
+def test_each_stroke_has_its_own_accuracy(planned, arm):
+    plan = planned(REPO / "tasks" / "3-enjoy.toml", "optimised").plan
+    response = ideal(plan)
+    strokes = stroke_accuracy(arm, plan, response)
+    ends = [plan.waypoints[s.waypoint] for s in plan.stages]
+    assert list(strokes) == [s.name for s, w in zip(plan.stages, ends, strict=True)
+                             if w.role is Role.PASS_THROUGH]
+    whole = drawing_accuracy(arm, plan, response)
+    # the strokes' marks are the drawing's, less what the pen leaves landing and lifting
+    assert 0.8 * whole.samples < sum(a.samples for a in strokes.values()) <= whole.samples
+    assert max(a.max_mm for a in strokes.values()) <= whole.max_mm
+
+
+def test_a_stroke_at_its_own_pace_is_slower_and_the_rest_unchanged(planned, arm):
+    task = REPO / "tasks" / "3-demo-day.toml"
+    default = planned(task, "optimised").plan
+    strokes = [s for s in default.stages
+               if default.waypoints[s.waypoint].role is Role.PASS_THROUGH]
+    assert len(strokes) == 4  # three lines, corner to corner, and the arc
+    stroke = strokes[-1]
+    slow = OptimisedPlanner(replace(OptimiserSettings(), stroke_paces=((stroke.name, 0.5),)))
+    plan = plan_task(task, slow, arm).plan
+    assert plan.verification.passed, plan.verification.summary
+    later = False
+    for a, b in zip(default.stages, plan.stages, strict=True):
+        if a.name == stroke.name:
+            assert b.duration > 1.5 * a.duration
+            later = True
+        elif later and default.waypoints[a.waypoint].role is not Role.PASS_THROUGH:
+            # solved the same, but starting later its set-points fall elsewhere on the
+            # plan's grid, where its retiming (`squeeze`) reads them: 0.4% faster here
+            assert b.duration == pytest.approx(a.duration, rel=0.01)
+        else:
+            assert b.duration == pytest.approx(a.duration, rel=1e-6)
+
+
+def test_the_fastest_drawing_within_a_bound_keeps_it_slowing_only_what_it_must(arm):
+    bound = TrackingBound(0.4, 1.0)  # compensated, at full speed: about 0.67 / 1.6 of shape
+    best = fastest_within(DRAWING, arm, bound, rounds=3, compensate=True)
+    assert bound.holds(best.band) and best.compensated
+    assert "strokes at" in best.setting  # single strokes slowed down, not the whole drawing
+    everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3, compensate=True)
+    assert best.task_time < everything_slow.task_time
+
+
+def test_a_bound_no_speed_can_meet_is_refused(arm):
+    with pytest.raises(InvalidInputError, match="max_mm"):
+        TrackingBound(0.5, 0.0)
+    with pytest.raises(TrackingBoundError, match="ask for at least"):
+        fastest_within(DRAWING, arm, TrackingBound(1e-6, 1.5))  # the usual 0.5 mm corridor
