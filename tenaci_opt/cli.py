@@ -109,10 +109,20 @@ def cmd_plan(args) -> int:
         from .planners.optimised.solve import OptimiserSettings
 
         planner = OptimisedPlanner(OptimiserSettings(**chosen))
+    first_run = False
+    if getattr(planner, "name", planner) == "optimised":
+        from .planners.optimised import first_run as warm
+
+        first_run = warm.solve_uncompiled_until_warm()
+        if first_run:
+            print("the first optimised plan here: solved with CasADi's own functions, "
+                  "which are compiled for the next run once this one is done")
     planned = plan_task(args.task, planner, arm, period=args.period, margin=args.margin)
     path = save_plan(planned.plan, args.out)
     print(_summary(planned.plan, str(args.task)))
     print(f"wrote {path}")
+    if first_run and warm.start_warm_up(args.task, args.robot) is not None:
+        print(f"compiling in the background (log: {warm.warm_up_log()})")
     return 0
 
 
