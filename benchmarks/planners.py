@@ -222,7 +222,7 @@ def main() -> None:
         all_jerk_costs += jerk_costs
 
         def mm(planned, key):
-            value = planned.plan.verification.details[key]
+            value = getattr(planned.plan.verification.report, key)
             return f"{value * 1000:.1f}" if value is not None else "-"
 
         transit = f"{mm(scaled, 'min_clearance_in_transit_m')}/" \

@@ -67,7 +67,7 @@ def main() -> None:
             lambda p=plan, s=scene: verify_plan(p, arm, s, continuous=False), args.repeat)
         t_full, _ = best_of(lambda p=plan, s=scene: verify_plan(p, arm, s), args.repeat)
         t_naive, naive = best_of(lambda p=plan, s=scene: naive_min_clearance(p, arm, s), 1)
-        ours = v_discrete.details["min_clearance_m"]
+        ours = v_discrete.report.min_clearance_m
         assert abs(min(ours, 0.03) - min(naive, 0.03)) < 1e-9, (ours, naive)
         print(f"{planner:<17}{n:>11}{t_discrete:>12.3f}{t_full:>15.3f}{t_naive:>18.3f}"
               f"{t_naive / t_discrete:>9.1f}x")

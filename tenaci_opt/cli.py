@@ -39,18 +39,17 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def _clearance_text(clearance: dict) -> str:
-    value = clearance["clearance_m"]
-    if value is None:
+def _clearance_text(closest) -> str:
+    if closest.clearance_m is None:
         return "n/a"
-    where = (f" ({clearance['body']} to {clearance['object']}, stage {clearance['stage']})"
-             if clearance["body"] else " or more")
-    return f"{value * 1000:.1f} mm{where}"
+    where = (f" ({closest.body} to {closest.object}, stage {closest.stage})"
+             if closest.body else " or more")
+    return f"{closest.clearance_m * 1000:.1f} mm{where}"
 
 
 def _summary(plan, label: str) -> str:
     v = plan.verification
-    d = v.details
+    report = v.report
     lines = [f"{label}: planner {plan.planner}, {len(plan.stages)} stages, "
              f"motion time {plan.duration:.2f} s"]
     actions = [s.gripper_action for s in plan.stages if s.gripper_action is not None]
@@ -59,14 +58,12 @@ def _summary(plan, label: str) -> str:
                      f"{plan.duration:.2f} s, holds for {len(actions)} gripper actions "
                      f"{plan.gripper_time:.2f} s, of which the gripper moves "
                      f"{sum(a.gripper_s for a in actions):.2f} s)")
-    if d:
-        worst = d["worst_limit"]
-        lines.append(f"worst limit ratio: {worst['ratio']:.2f} ({worst['name']})")
-        for label_text, key in (("minimum clearance", "min_clearance"),
-                                ("in transit (margin "
-                                 f"{d['clearance']['margin_m'] * 1000:.1f} mm)",
-                                 "min_clearance_in_transit")):
-            lines.append(f"{label_text}: {_clearance_text(d['clearance'][key])}")
+    if report is not None:
+        worst, clearance = report.worst_limit, report.clearance
+        lines.append(f"worst limit ratio: {worst.ratio:.2f} ({worst.name})")
+        lines.append(f"minimum clearance: {_clearance_text(clearance.min_clearance)}")
+        lines.append(f"in transit (margin {clearance.margin_m * 1000:.1f} mm): "
+                     f"{_clearance_text(clearance.min_clearance_in_transit)}")
     searched = plan.settings.get("task_planner")
     if searched:
         rows = searched["transfers"]

@@ -94,7 +94,7 @@ def test_the_plan_times_every_gripper_action(plan_2a):
     assert before == pytest.approx([pregrasp_opening(CUBE_SIZE)] * 4)
     assert plan_2a.whole_time == pytest.approx(
         plan_2a.duration + sum(a.hold_s for a in actions))
-    assert plan_2a.verification.details["gripper"]["passed"]
+    assert plan_2a.verification.report.gripper.passed
 
 
 def test_the_plan_file_keeps_the_timing(plan_2a, tmp_path):
@@ -135,11 +135,10 @@ def test_the_verification_checks_the_fingers_as_they_open(arm, planned):
         "lead_s"], None)
     verdict = verify_plan(narrow, arm, task.scene, margin=0.005)
     assert not verdict.passed
-    touching = [c for c in verdict.details["clearance"]["collisions"]
-                if c["body"].startswith("finger")]
-    assert touching and {c["object"] for c in touching} <= {"cube 1", "cube 2", "cube 3"}
-    sweeps = [a for a in verdict.details["gripper"]["actions"] if a.get("kind") == "release"]
-    assert sweeps and all(not a.get("problems") for a in sweeps)
+    touching = [c for c in verdict.report.clearance.collisions if c.body.startswith("finger")]
+    assert touching and {c.object for c in touching} <= {"cube 1", "cube 2", "cube 3"}
+    sweeps = [a for a in verdict.report.gripper.actions if a.kind == "release"]
+    assert sweeps and all(not a.problems for a in sweeps)
 
 
 def _run(arm, plan, tmp_path, **emulated):

@@ -19,22 +19,21 @@ def test_task_file_plans_and_verifies(planned, path, planner, tmp_path, arm):
     for stage in plan.stages:
         assert arm.within_limits(stage.q[[0, -1]]).all() or stage.interpolation == "joint"
     v = plan.verification
-    for key in ("limits", "clearance", "worst_limit", "min_clearance_m"):
-        assert key in v.details
+    assert v.report is not None and v.report.min_clearance_m is not None
     # The gripper events the verification replays match what the program grasped (a
     # calibrate task only visits poses, and grasps nothing).
-    grasped = [e["object"] for e in v.details["clearance"]["events"] if e["event"] == "grasp"]
+    grasped = [e.object for e in v.report.clearance.events if e.event == "grasp"]
     assert bool(grasped) == (result.program.task.kind != "calibrate")
     assert all(g in result.program.initial.objects for g in grasped)
     loaded = load_plan(save_plan(plan, tmp_path / "plan.json"))
-    assert loaded.verification.passed == v.passed
+    assert loaded.verification.passed == v.passed and loaded.verification.report == v.report
     np.testing.assert_array_equal(loaded.stages[-1].q, plan.stages[-1].q)
 
 
 @pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
 def test_scaled_baseline_keeps_velocity_and_acceleration(planned, path):
-    limits = planned(path, "baseline-scaled").plan.verification.details["limits"]
-    assert limits["velocity"]["passed"] and limits["acceleration"]["passed"]
+    limits = planned(path, "baseline-scaled").plan.verification.report.limits
+    assert limits.velocity.passed and limits.acceleration.passed
     # One of the two is met with equality in every stage: the time is the shortest.
     reference = planned(path, "baseline").plan
     scaled = planned(path, "baseline-scaled").plan
@@ -53,8 +52,8 @@ def test_scaled_baseline_keeps_velocity_and_acceleration(planned, path):
 @pytest.mark.parametrize("path", COURSEWORK_TASKS, ids=lambda p: p.stem)
 def test_reference_times_break_the_servo_limits(planned, path):
     """What the reference really did: its hand-tuned times exceed the velocity limit."""
-    limits = planned(path, "baseline").plan.verification.details["limits"]
-    assert limits["velocity"]["ratio"] > 1.0
+    limits = planned(path, "baseline").plan.verification.report.limits
+    assert limits.velocity.ratio > 1.0
     assert not planned(path, "baseline").plan.verification.passed
 
 
@@ -65,7 +64,7 @@ def test_task_file_plans_with_the_optimiser(planned, path, arm):
     plan = planned(path, "optimised").plan
     assert plan.verification.passed, plan.verification.summary
     report = plan.settings["optimiser"]
-    assert len(report["motions"]) > 0 and "passed" in plan.verification.details["clearance"]
+    assert len(report["motions"]) > 0 and plan.verification.report.clearance.passed
     v_max, a_max, j_max = (np.array(arm.limits.velocity), np.array(arm.limits.acceleration),
                            np.array(arm.limits.jerk))
     for motion in report["motions"]:

@@ -46,10 +46,11 @@ def plan_problem(task_path: str, planner: str, robot: str | None = None) -> JobR
         arm = load_robot(robot) if robot else Arm.default()
         plan = plan_task(task_path, _one_core(planner), arm).plan
         plan_json = json.dumps(plan_to_dict(plan), indent=1, allow_nan=False) + "\n"
-        clearance = plan.verification.details.get("clearance", {}).get("min_clearance", {})
+        report = plan.verification.report
         row = Row(name, kind, planner, "ok" if plan.verification.passed else "verify-failed",
                   duration_s=round(plan.duration, 6), whole_s=round(plan.whole_time, 6),
-                  min_clearance_m=clearance.get("clearance_m"),
+                  min_clearance_m=None if report is None
+                  else report.clearance.min_clearance.clearance_m,
                   plan_seconds=round(time.perf_counter() - started, 3),
                   error="" if plan.verification.passed else plan.verification.summary,
                   plan_file=plan_file_name(name, planner))

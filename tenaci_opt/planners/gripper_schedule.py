@@ -120,11 +120,10 @@ def stretches_touching(plan: Plan, arm: Arm, scene: Scene, verification: Verific
 
     events = replay(plan, arm, scene).events
     stretches = _stretches(plan, events)
-    clearance = verification.details.get("clearance") or {}
+    contacts = verification.report.clearance.collisions if verification.report else ()
     kept = set(plan.settings.get("gripper", {}).get("program_openings", ()))
-    return frozenset(stretches[c["stage"]] for c in clearance.get("collisions", ())
-                     if c["body"] in GRIPPER_BODIES and not _carrying(events, c["stage"])
-                     ) - kept
+    return frozenset(stretches[c.stage] for c in contacts
+                     if c.body in GRIPPER_BODIES and not _carrying(events, c.stage)) - kept
 
 
 def _carrying(events, k: int) -> bool:

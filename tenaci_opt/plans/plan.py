@@ -9,6 +9,7 @@ import numpy as np
 
 from ..core.errors import InvalidInputError
 from ..robot.limits import JointLimits
+from .verification import Verification
 from .waypoint import Waypoint
 
 Interpolation = Literal["task", "joint", "optimised"]
@@ -135,22 +136,6 @@ class Stage:
         return tuple(
             SetPoint(float(t), tuple(map(float, q))) for t, q in zip(self.t, self.q, strict=False)
         )
-
-
-@dataclass(frozen=True)
-class Verification:
-    """The verdict on a plan. `details` holds the checker's report (filled by `verify`)."""
-
-    passed: bool
-    summary: str = ""
-    details: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def unverified(cls) -> Verification:
-        return cls(passed=False, summary="not verified")
-
-    def __hash__(self):
-        return hash((self.passed, self.summary))
 
 
 @dataclass(frozen=True, eq=False)

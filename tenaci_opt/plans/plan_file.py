@@ -11,7 +11,8 @@ from pathlib import Path
 from ..core.atomic_io import write_text_atomic
 from ..core.errors import InvalidInputError, PlanFileError
 from ..robot.limits import JointLimits
-from .plan import GripperAction, Plan, Stage, Verification
+from .plan import GripperAction, Plan, Stage
+from .verification import Verification, VerificationReport
 from .waypoint import Waypoint
 
 PLAN_SCHEMA = 1
@@ -56,7 +57,7 @@ def plan_to_dict(plan: Plan) -> dict:
         "verification": {
             "passed": plan.verification.passed,
             "summary": plan.verification.summary,
-            **plan.verification.details,
+            **(plan.verification.report.to_dict() if plan.verification.report else {}),
         },
         "settings": dict(plan.settings),
     }
@@ -141,12 +142,19 @@ def plan_from_dict(data: dict, path: Path) -> Plan:
     if not isinstance(passed, bool):
         raise PlanFileError(path, "verification.passed", "must be true or false")
     summary = verification.pop("summary", "")
+    report = None
+    if verification:  # a plan never verified has the verdict alone
+        try:
+            report = VerificationReport.from_dict(verification)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise PlanFileError(path, "verification", f"not a verification report: {exc}"
+                                ) from None
     return Plan(
         planner=_require(data, "planner", str, path),
         limits=limits,
         waypoints=tuple(waypoints),
         stages=tuple(stages),
-        verification=Verification(passed=passed, summary=str(summary), details=verification),
+        verification=Verification(passed=passed, summary=str(summary), report=report),
         settings=dict(data.get("settings", {})),
     )
 

@@ -12,10 +12,20 @@ pen writes on the board: it may touch it, never go into it.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from ..plans.plan import Plan
+from ..plans.verification import (
+    ClearanceReport,
+    Closest,
+    ClosestSelf,
+    Contact,
+    EventRecord,
+    ReleaseFaultRecord,
+    SelfCollisionReport,
+)
 from ..robot.arm import Arm
 from ..world.collision import CollisionWorld, robot_solids
 from ..world.replay import Replay, replay
@@ -39,7 +49,7 @@ class ClearanceSeries:
 def check_clearance(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
                     continuous: bool = True, robot_meshes: dict | None = None,
                     replayed: Replay | None = None, sweep: FingerSweep | None = None,
-                    only: frozenset[int] | None = None) -> dict:
+                    only: frozenset[int] | None = None) -> ClearanceReport:
     """The clearance report (goes into the plan's verification). `robot_meshes`: check the
     arm with these meshes (body name -> trimesh) instead of the built-in boxes; `sweep`: the
     openings the fingers pass through, stage by stage, checked as well; `only`: these stages
@@ -51,16 +61,19 @@ def check_clearance(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
 def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.0,
                           continuous: bool = True, robot_meshes: dict | None = None,
                           replayed: Replay | None = None, sweep: FingerSweep | None = None,
-                          only: frozenset[int] | None = None) -> tuple[dict, ClearanceSeries]:
+                          only: frozenset[int] | None = None
+                          ) -> tuple[ClearanceReport, ClearanceSeries]:
     replayed = replayed or replay(plan, arm, scene)
     contexts, events = replayed.contexts, replayed.events
     robot = robot_solids(robot_meshes)
     sites = np.array([arm.pose(plan.stages[e.stage].q[-1])[:3] for e in events
                       if e.kind in ("grasp", "release")]).reshape(-1, 3)
     series = []
-    worst = {"clearance_m": np.inf, "stage": None, "time": None, "body": None, "object": None}
+    worst: dict[str, Any] = {"clearance_m": np.inf, "stage": None, "time": None, "body": None,
+                             "object": None}
     transit = dict(worst)
-    collisions: dict[tuple, dict] = {}  # (stage, kind, body, object) -> first time, worst
+    # (stage, kind, body, object) -> first time, worst
+    collisions: dict[tuple, dict[str, Any]] = {}
 
     def record(kind: str, stage: int, time: float, body: str, obj: str, distance=None):
         entry = collisions.setdefault((stage, kind, body, obj), {
@@ -72,7 +85,7 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
 
     worlds: dict[tuple, CollisionWorld] = {}
     self_collision = SelfCollision(arm)
-    closest_self = {"distance_m": None, "stage": None, "time": None, "bodies": None}
+    closest_self: dict[str, Any] = {"distance_m": None, "stage": None, "time": None, "bodies": None}
     previous_q = None
     for k, (stage, stage_ctx) in enumerate(zip(plan.stages, contexts, strict=True)):
         if only is not None and k not in only:
@@ -128,26 +141,29 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
                                              or own.closest < closest_self["distance_m"]):
             closest_self.update(distance_m=own.closest, stage=k,
                                 time=_time_at(times, own.closest_sample, 0.0),
-                                bodies=list(own.closest_pair))
+                                bodies=tuple(own.closest_pair))
         previous_q = stage.q[-1]
     for summary in (worst, transit):
         if not np.isfinite(summary["clearance_m"]):
             summary["clearance_m"] = None
-    listed = sorted(collisions.values(), key=lambda c: (c["stage"], c["time"]))
-    report = {
-        "passed": not listed and not replayed.faults,
-        "robot_geometry": "meshes" if robot_meshes is not None else "built-in boxes",
-        "margin_m": margin,
-        "min_clearance": worst,
-        "min_clearance_in_transit": transit,
-        "self_collision": {"geometry": "the ROBOTIS meshes (surface points, distance grids)",
-                           "tolerance_m": SELF_TOLERANCE, "closest": closest_self,
-                           "contacts": [c for c in listed if c["kind"] == "self"]},
-        "n_collisions": len(listed),
-        "collisions": listed[:MAX_LISTED],
-        "events": [e.to_dict() for e in events],
-        "release_faults": [f.to_dict() for f in replayed.faults],
-    }
+    listed = [Contact(**c) for c in sorted(collisions.values(),
+                                           key=lambda c: (c["stage"], c["time"]))]
+    report = ClearanceReport(
+        passed=not listed and not replayed.faults,
+        robot_geometry="meshes" if robot_meshes is not None else "built-in boxes",
+        margin_m=margin,
+        min_clearance=Closest(**worst),
+        min_clearance_in_transit=Closest(**transit),
+        self_collision=SelfCollisionReport(
+            geometry="the ROBOTIS meshes (surface points, distance grids)",
+            tolerance_m=SELF_TOLERANCE, closest=ClosestSelf(**closest_self),
+            contacts=tuple(c for c in listed if c.kind == "self")),
+        n_collisions=len(listed),
+        collisions=tuple(listed[:MAX_LISTED]),
+        events=tuple(EventRecord.from_dict(e.to_dict()) for e in events),
+        release_faults=tuple(ReleaseFaultRecord.from_dict(f.to_dict())
+                             for f in replayed.faults),
+    )
     return report, ClearanceSeries(tuple(series))
 
 

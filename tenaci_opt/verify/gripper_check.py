@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..plans.plan import Plan
+from ..plans.verification import GripperActionCheck, GripperReport
 from ..servo import ProfileRegisters, ServoParams
 from ..servo.gripper_motion import (
     GRASP,
@@ -41,13 +43,14 @@ class FingerSweep:
 
 
 def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
-                  params: ServoParams | None = None) -> tuple[dict, FingerSweep]:
+                  params: ServoParams | None = None) -> tuple[GripperReport, FingerSweep]:
     from ..planners.gripper_schedule import LOOKAHEAD_CYCLES, io_delay, stream_lead
 
     events = {e.stage: e for e in replayed.events}
     lead_cycles = math.ceil(stream_lead(period, params) / period - 1e-9)
     io = io_delay(params)
-    actions, problems = [], []
+    actions: list[GripperActionCheck] = []
+    problems: list[str] = []
     sweeps: list[np.ndarray | None] = [None] * len(plan.stages)
     fingers = plan.waypoints[0].gripper if plan.waypoints else None
     for k, stage in enumerate(plan.stages):
@@ -56,12 +59,13 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
         start, fingers = fingers, stage.gripper
         if action is None:
             if changed and start is not None:
-                actions.append({"stage": k, "timed": False})
+                actions.append(GripperActionCheck(stage=k, timed=False))
             continue
         event = events.get(k)
         kind = {"grasp": GRASP, "release": RELEASE}.get(event.kind if event else "", "move")
         width = event.width if kind in (GRASP, RELEASE) else None
-        row = {"stage": k, "timed": True, "kind": action.kind, "hold_s": action.hold_s}
+        row: dict[str, Any] = {"stage": k, "timed": True, "kind": action.kind,
+                               "hold_s": action.hold_s}
         trouble = []
         if action.kind != kind:
             trouble.append(f"planned as a {action.kind}, the world makes it a {kind}")
@@ -91,11 +95,11 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
                 departure = action.hold_s - (LOOKAHEAD_CYCLES - 1 + lead_cycles) * period
                 _sweep(plan, k, move, departure, sweeps, params)
         if trouble:
-            row["problems"] = trouble
+            row["problems"] = tuple(trouble)
             problems.append(f"stage {k}: {'; '.join(trouble)}")
-        actions.append(row)
-    report = {"passed": not problems, "actions": actions, "problems": problems,
-              "period_s": period}
+        actions.append(GripperActionCheck(**row))
+    report = GripperReport(passed=not problems, actions=tuple(actions),
+                           problems=tuple(problems), period_s=period)
     return report, FingerSweep(tuple(sweeps))
 
 

@@ -3,13 +3,15 @@ on a dense resample, and jumps between consecutive set-points."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..plans.derivatives import dense_positions, stage_derivatives
 from ..plans.plan import Plan
+from ..plans.verification import ORDERS, JumpCheck, LimitsReport, OrderCheck, PositionCheck
 from ..robot.limits import JointLimits
 
-ORDERS = ("velocity", "acceleration", "jerk")
 # Jerk is judged on the set-points only, what the servos are sent: the dense resample's cubic
 # spline rings at every jerk switch (RESULTS.md), so its jerk is reported as `ratio_dense`.
 DENSE_JERK = "reported"
@@ -34,17 +36,17 @@ def jump_steps(steps: np.ndarray, allowed: np.ndarray, jump: float) -> np.ndarra
 
 
 def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
-                 stage_gap: float = DEFAULT_STAGE_GAP) -> dict:
+                 stage_gap: float = DEFAULT_STAGE_GAP) -> LimitsReport:
     """A report per check: worst ratio to the limit (<= 1 passes), and where it is."""
-    report: dict = {}
+    report: dict[str, dict] = {}
     bounds = {"velocity": np.array(limits.velocity), "acceleration": np.array(limits.acceleration),
               "jerk": np.array(limits.jerk)}
     for name in ORDERS:
         report[name] = {"ratio": 0.0, "ratio_setpoints": 0.0, "ratio_dense": 0.0, "stage": None,
                         "time": None, "joint": None}
-    position = {"excess_rad": 0.0, "stage": None, "time": None, "joint": None}
-    jumps = {"max_rad": 0.0, "count": 0, "threshold_rad": jump, "stage_gap_rad": stage_gap,
-             "stage": None, "time": None}
+    position: dict[str, Any] = {"excess_rad": 0.0, "stage": None, "time": None, "joint": None}
+    jumps: dict[str, Any] = {"max_rad": 0.0, "count": 0, "threshold_rad": jump,
+                             "stage_gap_rad": stage_gap, "stage": None, "time": None}
     lower, upper = limits.lower_array, limits.upper_array
     previous_q = None
     for k, stage in enumerate(plan.stages):
@@ -82,10 +84,9 @@ def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
             if size > jumps["max_rad"]:
                 jumps.update(max_rad=size, stage=stage_index, time=time)
         previous_q = stage.q[-1]
-    report["position"] = position
-    report["jumps"] = jumps
-    for name in ORDERS:
-        report[name]["passed"] = report[name]["ratio"] <= 1.0 + ROUNDING
-    position["passed"] = position["excess_rad"] <= 0.0
-    jumps["passed"] = jumps["count"] == 0
-    return report
+    orders = {name: OrderCheck(**report[name], passed=report[name]["ratio"] <= 1.0 + ROUNDING)
+              for name in ORDERS}
+    return LimitsReport(**orders,
+                        position=PositionCheck(**position,
+                                               passed=position["excess_rad"] <= 0.0),
+                        jumps=JumpCheck(**jumps, passed=jumps["count"] == 0))

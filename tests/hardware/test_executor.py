@@ -178,8 +178,8 @@ def test_calibration_recovers_the_emulated_servos(whole_run, arm):
 
 def test_an_unverified_plan_is_refused_before_the_port_opens(arm, short_plan, tmp_path):
     with emulator_for(arm, short_plan) as emulator:
-        for verification in (Verification.unverified(),
-                             Verification(False, "clearance -2 mm", {"clearance": {}})):
+        failed = Verification(False, "clearance -2 mm", short_plan.verification.report)
+        for verification in (Verification.unverified(), failed):
             with pytest.raises(PlanRefused, match="verification"):
                 run(arm, replace(short_plan, verification=verification), emulator, tmp_path,
                     allow_unverified=False)

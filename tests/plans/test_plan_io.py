@@ -9,6 +9,8 @@ from tenaci_opt.plans.plan_file import PLAN_SCHEMA, load_plan, save_plan
 from tenaci_opt.plans.waypoint import Role, Waypoint
 from tenaci_opt.robot.limits import JointLimits
 
+from ..conftest import REPO
+
 
 @pytest.fixture
 def plan():
@@ -24,7 +26,7 @@ def plan():
         limits=JointLimits.preset("measured"),
         waypoints=waypoints,
         stages=(stage,),
-        verification=Verification(passed=True, summary="ok", details={"checks": 3}),
+        verification=Verification(passed=False, summary="not verified"),
         settings={"period": 0.05},
     )
 
@@ -38,7 +40,7 @@ def test_round_trip(tmp_path, plan):
     np.testing.assert_array_equal(loaded.stages[0].q, plan.stages[0].q)
     np.testing.assert_array_equal(loaded.stages[0].t, plan.stages[0].t)
     assert [s.waypoint for s in loaded.stages] == [s.waypoint for s in plan.stages]
-    assert loaded.verification.passed and loaded.verification.details == {"checks": 3}
+    assert loaded.verification == plan.verification and loaded.verification.report is None
     assert loaded.settings == {"period": 0.05}
 
 
@@ -60,7 +62,7 @@ def test_json_follows_the_documented_contract(tmp_path, plan):
     assert data["waypoints"][1]["role"] == "via"
     stage = data["stages"][0]
     assert stage["t"] == [0.0, 0.05, 0.1] and len(stage["q"][0]) == 4 and "gripper" in stage
-    assert data["verification"]["passed"] is True
+    assert data["verification"] == {"passed": False, "summary": "not verified"}
 
 
 def test_write_is_atomic_and_leaves_no_temporary(tmp_path, plan):
@@ -141,3 +143,13 @@ def test_a_stage_waypoint_outside_the_waypoints_is_refused(tmp_path, plan):
     path.write_text(json.dumps(data))
     with pytest.raises(PlanFileError, match=r"stages\[0\]\.waypoint"):
         load_plan(path)
+
+
+def test_a_damaged_verification_report_names_the_file_and_the_field(tmp_path, planned):
+    verified = planned(REPO / "tasks" / "2a-demo-day.toml", "baseline").plan
+    data = json.loads(save_plan(verified, tmp_path / "plan.json").read_text())
+    assert load_plan(tmp_path / "plan.json").verification.report == verified.verification.report
+    del data["verification"]["clearance"]["min_clearance"]
+    (tmp_path / "damaged.json").write_text(json.dumps(data))
+    with pytest.raises(PlanFileError, match=r"damaged.json.*verification.*min_clearance"):
+        load_plan(tmp_path / "damaged.json")

@@ -62,15 +62,14 @@ def test_the_boxes_find_every_contact_the_official_meshes_find(planned, arm, mon
     # contacts, touching included (at grasp sites too, where the margin is not asked for)
     monkeypatch.setattr(clearance_check, "SITE_RADIUS", -1.0)
     with_boxes = check_clearance(result.plan, arm, result.scene, margin=1e-6)
-    assert with_meshes["robot_geometry"] == "meshes" and with_meshes["n_collisions"] > 0
+    assert with_meshes.robot_geometry == "meshes" and with_meshes.n_collisions > 0
 
     def pairs(report):
-        return {(c["stage"], c["body"], c["object"]) for c in report["collisions"]
-                if c["kind"] == "discrete"}
+        return {(c.stage, c.body, c.object) for c in report.collisions if c.kind == "discrete"}
 
     assert pairs(with_meshes) <= pairs(with_boxes)
-    assert (with_meshes["min_clearance"]["clearance_m"]
-            >= with_boxes["min_clearance"]["clearance_m"] - 1e-9)
+    assert (with_meshes.min_clearance.clearance_m
+            >= with_boxes.min_clearance.clearance_m - 1e-9)
 
 
 def test_mesh_folder_errors(tmp_path):

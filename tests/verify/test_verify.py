@@ -28,8 +28,8 @@ def plan_of(arm, waypoints, period=0.05, planner="baseline"):
 
 
 def contacts(verification, stages=None):
-    found = verification.details["clearance"]["collisions"]
-    return {(c["body"], c["object"]) for c in found if stages is None or c["stage"] in stages}
+    found = verification.report.clearance.collisions
+    return {(c.body, c.object) for c in found if stages is None or c.stage in stages}
 
 
 def stage_ending_at(plan, name):
@@ -97,11 +97,11 @@ def test_continuous_check_catches_what_falls_between_samples(tmp_path, arm):
     discrete = verify_plan(plan, arm, scene, continuous=False)
     continuous = verify_plan(plan, arm, scene)
     assert ("carried cube 1", "cube 2") not in contacts(discrete, {k})
-    found = [c for c in continuous.details["clearance"]["collisions"]
-             if c["stage"] == k and c["kind"] == "continuous"]
-    assert any(c["body"] == "carried cube 1" and c["object"] in ("cube 2", "holder at cube 2 start")
+    found = [c for c in continuous.report.clearance.collisions
+             if c.stage == k and c.kind == "continuous"]
+    assert any(c.body == "carried cube 1" and c.object in ("cube 2", "holder at cube 2 start")
                for c in found), found
-    assert all(0.0 < c["time"] < 0.2 for c in found)
+    assert all(0.0 < c.time < 0.2 for c in found)
 
 
 def test_joint_jump(planned, arm):
@@ -114,10 +114,10 @@ def test_joint_jump(planned, arm):
     q[middle, 0] += math.pi - 0.2  # a branch flip of joint 1 for one set-point
     stages[k] = replace(stages[k], q=q)
     v = verify_plan(replace(result.plan, stages=tuple(stages)), arm, result.scene)
-    jumps = v.details["limits"]["jumps"]
-    assert not v.passed and jumps["count"] >= 1 and jumps["stage"] == k
+    jumps = v.report.limits.jumps
+    assert not v.passed and jumps.count >= 1 and jumps.stage == k
     spike = max(abs(q[middle, 0] - q[middle - 1, 0]), abs(q[middle + 1, 0] - q[middle, 0]))
-    assert jumps["max_rad"] == pytest.approx(spike, rel=1e-9)
+    assert jumps.max_rad == pytest.approx(spike, rel=1e-9)
     assert "joint jumps" in v.summary
 
 
@@ -128,9 +128,9 @@ def test_joint_limit_excess_is_reported(planned, arm):
     q[:, 2] += arm.limits.upper[2] - q[:, 2].max() + 0.05  # shift joint 3 past its limit
     stages[3] = replace(stages[3], q=q)
     v = verify_plan(replace(result.plan, stages=tuple(stages)), arm, result.scene)
-    position = v.details["limits"]["position"]
+    position = v.report.limits.position
     # 0.05 at the set-points; the dense resample between them can peak a little higher
-    assert 0.05 - 1e-9 <= position["excess_rad"] < 0.052 and position["joint"] == 3
+    assert 0.05 - 1e-9 <= position.excess_rad < 0.052 and position.joint == 3
     assert not v.passed and "past its limit" in v.summary
 
 
@@ -186,12 +186,12 @@ def test_the_margin_applies_in_transit_not_at_the_grasps(planned, arm, monkeypat
 
     result = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised")
     plan, scene = result.plan, result.scene
-    details = plan.verification.details
-    assert details["clearance"]["margin_m"] == 0.005 and plan.verification.passed
+    report = plan.verification.report
+    assert report.clearance.margin_m == 0.005 and plan.verification.passed
     # At a grip the open fingers pass a neighbouring holder closer than the margin: the task
     # put the cube there. On the way, the margin holds.
-    assert details["min_clearance_m"] < 0.005 <= details["min_clearance_in_transit_m"]
-    stricter = verify_plan(plan, arm, scene, margin=details["min_clearance_in_transit_m"] + 0.002)
+    assert report.min_clearance_m < 0.005 <= report.min_clearance_in_transit_m
+    stricter = verify_plan(plan, arm, scene, margin=report.min_clearance_in_transit_m + 0.002)
     assert not stricter.passed
     monkeypatch.setattr(clearance_check, "SITE_RADIUS", -1.0)  # no grasp sites
     assert not verify_plan(plan, arm, scene, margin=0.005).passed
@@ -201,10 +201,10 @@ def test_a_pen_may_touch_the_paper_but_not_go_into_it(planned, arm):
     result = planned(REPO / "tasks" / "3-demo-day.toml", "optimised")
     plan, scene = result.plan, result.scene
     assert plan.verification.passed, plan.verification.summary
-    transit = plan.verification.details["clearance"]["min_clearance_in_transit"]
+    transit = plan.verification.report.clearance.min_clearance_in_transit
     # the pen on the paper is no transit (the pen may pass near the base on its way)
-    assert transit["clearance_m"] >= 0.005
-    assert not (transit["body"] == "carried pen" and transit["object"] == "floor")
+    assert transit.clearance_m >= 0.005
+    assert not (transit.body == "carried pen" and transit.object == "floor")
     # The pen's solid stops 3 mm short of its tip (the tip gives a little on the paper), so
     # it passes 2.5 mm above the board; the drawing 4 mm lower puts the pen into the board.
     k = stage_ending_at(plan, "draw lift off")

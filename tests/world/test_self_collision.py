@@ -119,13 +119,13 @@ def test_the_references_stack_fails_verification_on_its_folded_elbow(planned):
     """The faithful baseline folds the forearm into the shoulder; the optimised plan of the
     same task keeps the elbow short of it."""
     reference = planned(REPO / "tasks" / "2c-demo-day.toml", "baseline").plan.verification
-    own = [c for c in reference.details["clearance"]["collisions"] if c["kind"] == "self"]
-    assert ("link2", "link4") in {(c["body"], c["object"]) for c in own}
-    assert min(c["distance_m"] for c in own) < -0.005
+    own = [c for c in reference.report.clearance.collisions if c.kind == "self"]
+    assert ("link2", "link4") in {(c.body, c.object) for c in own}
+    assert min(c.distance_m for c in own) < -0.005
     assert "self-contacts" in reference.summary
     optimised = planned(REPO / "tasks" / "2c-demo-day.toml", "optimised").plan.verification
-    assert not [c for c in optimised.details["clearance"]["collisions"] if c["kind"] == "self"]
-    closest = optimised.details["clearance"]["self_collision"]["closest"]["distance_m"]
+    assert not [c for c in optimised.report.clearance.collisions if c.kind == "self"]
+    closest = optimised.report.clearance.self_collision.closest.distance_m
     assert closest is None or closest > -SELF_TOLERANCE
 
 

@@ -31,8 +31,9 @@ def _reverified(plan: Plan, arm: Arm, source: str, period: float):
         raise PlanRefused(f"{source} cannot be verified again: {exc}; it will not run (pass "
                           f"{_OVERRIDE_VERIFICATION} to run it anyway)") from None
     now = digests(plan, task)
-    then = plan.verification.details.get("digests") or {}
-    changed = [_WHAT[key] for key in now if then.get(key) != now[key]]
+    report = plan.verification.report
+    then = report.digests.to_dict() if report is not None else {}
+    changed = [_WHAT[key] for key, value in now.to_dict().items() if then.get(key) != value]
     verdict = verify_plan(plan, arm, scene, margin=plan.settings.get("margin_m", 0.0),
                           task=task, period=period)
     return verdict, changed
@@ -47,7 +48,7 @@ def check_plan(plan: Plan, arm: Arm, allow_unverified: bool = False,
         _check_robot(plan, arm, source)
     if allow_unverified:
         return
-    if not plan.verification.details:
+    if plan.verification.report is None:
         raise PlanRefused(f"{source} has no verification; run `tenaci-opt verify --write` "
                           f"on it (or pass {_OVERRIDE_VERIFICATION} to run it anyway)")
     verdict, changed = _reverified(plan, arm, source, period)

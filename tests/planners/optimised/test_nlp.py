@@ -266,7 +266,7 @@ def test_a_stop_at_a_joint_limit_is_approached_without_passing_it(arm):
     plan = planner.plan(PlanningProblem(arm, build_program(t, arm).waypoints,
                                         planner.default_period, scene=scene))
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=planner.default_margin))
-    position = plan.verification.details["limits"]["position"]
-    assert position["passed"] and position["excess_rad"] == 0.0
+    position = plan.verification.report.limits.position
+    assert position.passed and position.excess_rad == 0.0
     ends = [stage.q[-1] for stage in plan.stages]
     assert max(q[2] for q in ends) > arm.limits.upper[2] - POSITION_INSET  # within the inset

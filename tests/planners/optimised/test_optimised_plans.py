@@ -38,8 +38,8 @@ def test_optimised_plan_of_2a_verifies_clean_and_fast(optimised_2a, planned, arm
     v = plan.verification
     assert v.passed, v.summary
     for name in ("velocity", "acceleration"):  # on the set-points and resampled
-        assert v.details["limits"][name]["ratio_dense"] <= 1 + 1e-9
-    assert v.details["limits"]["jerk"]["ratio_setpoints"] <= 1 + 1e-6
+        assert v.report.limits.order(name).ratio_dense <= 1 + 1e-9
+    assert v.report.limits.jerk.ratio_setpoints <= 1 + 1e-6
     for motion in report["motions"]:
         assert motion["min_clearance_m"] >= 0.005 - 1e-9
     scaled = planned(TASK_2A, "baseline-scaled").plan
@@ -205,7 +205,7 @@ def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
     assert result.plan.settings["task_planner"]["transfers"]
     v = result.plan.verification
     assert v.passed, v.summary
-    assert v.details["min_clearance_in_transit_m"] >= 0.005 - 1e-9
+    assert v.report.min_clearance_in_transit_m >= 0.005 - 1e-9
 
 
 def below_stops(plan, arm) -> float:
@@ -266,9 +266,9 @@ def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path, mo
     # walls (a contact the task planner's stops avoid), so the plan as a whole does not
     k = next(i for i, stage in enumerate(plan.stages)
              if names[stage.waypoint] == "cube 2 rotate grip")
-    found = plan.verification.details["clearance"]["collisions"]
-    assert not [c for c in found if c["stage"] == k], found
-    assert any("holder" in c["object"] and c["body"].startswith("finger") for c in found)
+    found = plan.verification.report.clearance.collisions
+    assert not [c for c in found if c.stage == k], found
+    assert any("holder" in c.object and c.body.startswith("finger") for c in found)
 
 
 def test_legs_never_dip_below_their_stop(arm, tmp_path):
