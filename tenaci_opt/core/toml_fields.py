@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from .errors import ConfigFileError
 
@@ -35,7 +35,7 @@ class TomlTable:
     def field_name(self, key: str) -> str:
         return f"{self.where}.{key}" if self.where else key
 
-    def fail(self, key: str | None, message: str):
+    def fail(self, key: str | None, message: str) -> NoReturn:
         raise self.error(self.path, self.field_name(key) if key else (self.where or None), message)
 
     def only(self, *allowed: str) -> None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import typing
 from dataclasses import dataclass, fields, is_dataclass
-from functools import cache
 from typing import Any, ClassVar
 
 ORDERS = ("velocity", "acceleration", "jerk")
@@ -47,9 +46,13 @@ class Report:
         return cls(**values)
 
 
-@cache
-def _hints(cls: type) -> dict:
-    return typing.get_type_hints(cls)
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
 
 
 def _read(hint: Any, value: Any) -> Any:

@@ -75,7 +75,8 @@ def _stroke(table: TomlTable) -> Stroke:
             points.append(TomlTable({"p": raw[i]}, table.path, table.field_name("points"),
                                     TaskFileError).vector("p", 2, required=True))
         return Line(tuple(points))
-    arc = table.table("arc")
+    arc = table.table("arc", required=True)
+    assert arc is not None  # required: a missing table has failed
     arc.only("start", "center", "angle")
     start = arc.vector("start", 2, required=True)
     center = arc.vector("center", 2, required=True)
