@@ -6,15 +6,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .core.errors import PlanFileError
-from .planners import PlanningProblem, get_planner
+from .planners import get_planner
 from .planners.base import Planner
 from .planners.gripper_schedule import schedule_gripper, stretches_touching
+from .planners.task_problem import task_problem
 from .plans.plan import Plan, Verification
 from .program.task_file import Task, load_task
-from .program.tasks import Program, build_program, task_scene
+from .program.tasks import Program, task_scene
 from .robot.arm import Arm
-from .task_planner.search import choose_stops
-from .task_planner.waypoints import stops_waypoints
 from .verify import verify_plan
 from .world.scene import Scene
 
@@ -31,26 +30,15 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
               verify: bool = True) -> PlannedTask:
     """Plan a task file with the named planner (or this planner) and verify the result (the
     set-point period and the clearance margin default to the planner's; `verify=False` leaves
-    the plan unverified, for studies of its timing). A planner that
-    `searches_stops` gets the cube tasks' stops from the task planner instead of the
-    reference's program, which refuses a task no candidate can do (`TaskInfeasibleError`)."""
+    the plan unverified, for studies of its timing). The problem is the task's
+    (`planners.task_problem`): a task no candidate can do is refused there
+    (`TaskInfeasibleError`)."""
     planner_impl = get_planner(planner) if isinstance(planner, str) else planner
     period = planner_impl.default_period if period is None else period
     margin = planner_impl.default_margin if margin is None else margin
-    task = load_task(task_path)
-    program = build_program(task, arm)
-    scene = task_scene(task)
-    settings = {"task": str(task.path.resolve()), "scene": str(task.scene_path),
-                "robot": arm.name, "servo_offsets": list(arm.servos.offsets), "margin_m": margin}
-    waypoints, stops = program.waypoints, None
-    if getattr(planner_impl, "searches_stops", False):
-        stops = choose_stops(task, arm, scene, program)  # TaskInfeasibleError: none can
-    if stops is not None:
-        waypoints = stops_waypoints(arm, stops, task.avoidance_bounce)
-        settings["task_planner"] = stops.to_dict()
-    problem = PlanningProblem(arm, waypoints, period, settings=settings, scene=scene,
-                              stops_searched=stops is not None)
-    planned = planner_impl.plan(problem)
+    posed = task_problem(load_task(task_path), planner_impl, arm, period, margin)
+    task, program, scene = posed.task, posed.program, posed.scene
+    planned = planner_impl.plan(posed.problem)
     style = getattr(planner_impl, "gripper_style", "fast")
     plan = schedule_gripper(planned, arm, scene, style)
     if not verify:

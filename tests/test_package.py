@@ -163,6 +163,13 @@ def test_core_import_does_not_pull_in_matplotlib_or_casadi():
     assert out == ["False", "False"]
 
 
+def test_the_type_checker_is_clean():
+    """mypy on the package, with the settings in pyproject.toml."""
+    result = subprocess.run([sys.executable, "-m", "mypy", "--no-error-summary"],
+                            capture_output=True, text=True, cwd=REPO)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
 def test_ruff_is_clean():
     result = subprocess.run([sys.executable, "-m", "ruff", "check", str(REPO)],
                             capture_output=True, text=True)

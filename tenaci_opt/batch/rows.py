@@ -87,7 +87,8 @@ def summary_table(rows: list[Row]) -> str:
         statuses = {s: sum(r.status == s for r in mine) for s in STATUSES}
         lines.append(f"{planner}: {len(ok)} of {len(mine)} ok ({100 * len(ok) / len(mine):.0f}%)"
                      + "".join(f", {n} {s}" for s, n in statuses.items() if n and s != "ok"))
-        lines.append("  motion time: " + _quantiles([r.duration_s for r in ok], 1.0, "s"))
+        lines.append("  motion time: " + _quantiles(
+            [r.duration_s for r in ok if r.duration_s is not None], 1.0, "s"))
         lines.append("  whole task: " + _quantiles(
             [r.whole_s for r in ok if r.whole_s is not None], 1.0, "s"))
         lines.append("  min clearance: " + _quantiles(

@@ -172,10 +172,11 @@ def _scheduled(plan: Plan, arm: Arm, events, style: str, wide: set[int], period:
         asked = stage.gripper
         event = by_stage.get(k)
         kind = {"grasp": GRASP, "release": RELEASE}.get(event.kind if event else "", MOVE)
-        width = event.width if kind in (GRASP, RELEASE) else None
+        width = event.width if event is not None and kind in (GRASP, RELEASE) else None
         goal, done = stage.gripper, stage.gripper
         if style == "fast":
             if kind == RELEASE:
+                assert width is not None  # the world's releases know what they let go of
                 ahead = next_width(k) or width
                 if k in wide:  # the arm leaves once the fingers are all the way open
                     done = goal - GRIPPER_TOLERANCE_TICKS * opening_per_tick()
@@ -183,6 +184,7 @@ def _scheduled(plan: Plan, arm: Arm, events, style: str, wide: set[int], period:
                     goal = max(pregrasp_opening(ahead), clear_opening(width))
                     done = clear_opening(width)
             elif kind == GRASP:
+                assert width is not None  # the world's grasps know what they close on
                 goal = contact_opening(width) - SQUEEZE
             elif kind == MOVE and goal > fingers and (ahead := next_width(k)) is not None \
                     and k not in wide:

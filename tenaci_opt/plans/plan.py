@@ -20,7 +20,7 @@ class SetPoint:
     """One joint target: servo angles q (4,) to reach t seconds after the stage starts."""
 
     t: float
-    q: tuple[float, float, float, float]
+    q: tuple[float, ...]  # (4,)
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:

@@ -5,6 +5,7 @@ and the gripper commands at the stage ends."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ class PlanTrajectory:
     @classmethod
     def of(cls, plan: Plan) -> PlanTrajectory:
         starts = plan.stage_starts
-        splines = []
+        splines: list[Any] = []
         for stage in plan.stages:
             t, q = stage.t, stage.q
             if t[0] > 0 and len(splines):  # a stage starts where the previous one ended

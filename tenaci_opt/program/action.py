@@ -56,3 +56,8 @@ class Action(Protocol):
 
 def pose(x: float, y: float, z: float, pitch: float) -> np.ndarray:
     return np.array([x, y, z, pitch], dtype=float)
+
+
+def pose_at(xy, z: float, pitch: float) -> np.ndarray:
+    """The tool pose at height `z` over the point `xy` (x, y), pitched `pitch`."""
+    return pose(float(xy[0]), float(xy[1]), z, pitch)

@@ -13,7 +13,7 @@ MOVE_TIME = 1.5  # s the reference's program gives each move; the optimiser plan
 
 @dataclass(frozen=True)
 class VisitPoses:
-    poses: tuple[tuple[float, float, float, float], ...]
+    poses: tuple[tuple[float, ...], ...]  # (x, y, z, pitch) each
 
     def plan(self, ctx: ProgramContext, world: WorldState):
         waypoints = [ctx.exact(ctx.waypoint(pose(*p), "open", MOVE_TIME, f"pose {k + 1}"))

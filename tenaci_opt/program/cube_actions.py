@@ -10,7 +10,7 @@ import numpy as np
 from ..core.errors import UnreachableError
 from ..plans.waypoint import Role, Waypoint
 from ..world.world_state import WorldState
-from .action import ProgramContext, pose
+from .action import ProgramContext, pose, pose_at
 from .faces import FACE_AFTER, Rotation
 from .params import (
     FACING_DOWN,
@@ -89,6 +89,7 @@ class MoveCube:
             x, y = start.x, start.y
             raise UnreachableError((x, y, 0.0, 0.0), "unreachable with every approach",
                                    "; ".join(reasons), name=self.cube, what="cube")
+        assert cube.red is not None  # every cube has a red face
         return waypoints, world.cube_put_down(self.cube, self.finish.x, self.finish.y, cube.red)
 
 
@@ -137,17 +138,18 @@ class RotateCube:
         # (the demo-day stack needs it: its straight place at 0.13 m has no IK otherwise).
         grip = _above(ctx, W(pose(start.x, start.y, pick.grip_z + start.rise, pick.pitch),
                              "hold_cube", t["grip"], f"{label} grip"), pick, start.rise)
-        lift = _above(ctx, W(pose(*lift_xy, pick.safe_z + start.rise, pick.pitch), "hold_cube",
+        lift = _above(ctx, W(pose_at(lift_xy, pick.safe_z + start.rise, pick.pitch), "hold_cube",
                              t["lift"], f"{label} lift", Role.VIA), pick, start.rise)
         above_finish = _above(ctx, W(pose(f.x, f.y, put.safe_z + f.rise, put.pitch), "hold_cube",
                                      t["above_finish"], f"{label} above_finish", Role.VIA,
                                      group=True), put, f.rise)
         bounce = rotation_bounce(ctx, above_finish, lift_angle, f"{label} bounce")
-        place = _above(ctx, W(pose(*place_xy, put.grip_z + f.rise, put.pitch), "open",
+        place = _above(ctx, W(pose_at(place_xy, put.grip_z + f.rise, put.pitch), "open",
                               t["place"], f"{label} place"), put, f.rise)
         retreat = _above(ctx, W(pose(f.x, f.y, put.safe_z + f.rise, put.pitch), "open",
                                 t["retreat"], f"{label} retreat", Role.VIA), put, f.rise)
         waypoints = [above_start, grip, lift, bounce, above_finish, place, retreat]
+        assert cube.red is not None  # every cube has a red face
         red = FACE_AFTER[self.rotation][cube.red]
         return waypoints, world.cube_put_down(self.cube, f.x, f.y, red)
 

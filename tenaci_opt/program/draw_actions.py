@@ -8,7 +8,7 @@ import numpy as np
 
 from ..plans.waypoint import Role, Waypoint
 from ..world.world_state import WorldState
-from .action import ProgramContext, pose
+from .action import ProgramContext, pose, pose_at
 from .params import DOWN, STRAIGHT
 from .strokes import Arc, Stroke, stroke_points, stroke_start
 
@@ -58,24 +58,24 @@ class DrawStrokes:
             start = stroke_start(stroke)
             if tip is None or np.linalg.norm(tip - start) > 1e-6:
                 if tip is not None:
-                    waypoints.append(W(pose(*tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
+                    waypoints.append(W(pose_at(tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
                                        f"{name} pen up before", Role.VIA))
-                waypoints.append(W(pose(*start, up_z, STRAIGHT), "hold_pen", p.pen_move_time,
+                waypoints.append(W(pose_at(start, up_z, STRAIGHT), "hold_pen", p.pen_move_time,
                                    f"{name} above start", Role.VIA))
-                waypoints.append(W(pose(*start, down_z, STRAIGHT), "hold_pen", p.pen_updown_time,
+                waypoints.append(W(pose_at(start, down_z, STRAIGHT), "hold_pen", p.pen_updown_time,
                                    f"{name} pen down"))
             points = stroke_points(stroke, p.arc_step)
             if isinstance(stroke, Arc):
                 for i, point in enumerate(points[1:], start=1):
-                    waypoints.append(W(pose(*point, down_z, STRAIGHT), "hold_pen", p.arc_time,
+                    waypoints.append(W(pose_at(point, down_z, STRAIGHT), "hold_pen", p.arc_time,
                                        f"{name} arc {i}", Role.PASS_THROUGH, group=True))
             else:
                 for i, point in enumerate(points[1:], start=1):
-                    waypoints.append(W(pose(*point, down_z, STRAIGHT), "hold_pen", p.line_time,
+                    waypoints.append(W(pose_at(point, down_z, STRAIGHT), "hold_pen", p.line_time,
                                        f"{name} line {i}", Role.PASS_THROUGH))
             tip = points[-1]
         if tip is not None:
-            waypoints.append(W(pose(*tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
+            waypoints.append(W(pose_at(tip, up_z, STRAIGHT), "hold_pen", p.pen_updown_time,
                                f"{self.label} lift off"))
         return [ctx.exact(w) for w in waypoints], world
 

@@ -43,7 +43,7 @@ def rotations_between(start: str, goal: str) -> list[Rotation]:
                 queue.append(following)
     sequence: list[Rotation] = []
     face = goal
-    while previous[face] is not None:
-        face, rotation = previous[face]
+    while (step := previous[face]) is not None:
+        face, rotation = step
         sequence.append(rotation)
     return sequence[::-1]

@@ -33,6 +33,7 @@ def task_goals(task: Task) -> tuple[CubeGoal, ...]:
             finish, height = task.cubes[0].finish, level
         else:
             finish, height = cube.finish or cube.start, 0
+        assert finish is not None  # a stack's first cube has its finish, checked on loading
         goals.append(CubeGoal(cube, finish, height, cube.goal or GOAL_FACE.get(task.kind,
                                                                                 cube.red),
                               task.kind))

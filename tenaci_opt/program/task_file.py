@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, cast
 
 from ..core.errors import ConfigFileError
 from ..core.toml_fields import TomlTable
@@ -59,7 +59,7 @@ class Task:
     strokes: tuple[Stroke, ...]
     text: str  # what breakfast writes, or a draw task without strokes
     # tool poses (x, y, z, pitch in m and rad) a calibrate task visits in turn, resting at each
-    poses: tuple[tuple[float, float, float, float], ...] = ()
+    poses: tuple[tuple[float, ...], ...] = ()
 
 
 def _stroke(table: TomlTable) -> Stroke:
@@ -154,7 +154,7 @@ def load_task(path: str | Path) -> Task:
     poses = _poses(root) if kind == "calibrate" or root.has("poses") else ()
     return Task(
         path=root.path,
-        kind=kind,
+        kind=cast(TaskKind, kind),
         scene_path=scene_path,
         avoidance_bounce=baseline.boolean("avoidance_bounce", True),
         cubes=tuple(cubes),
@@ -164,7 +164,7 @@ def load_task(path: str | Path) -> Task:
     )
 
 
-def _poses(root: TomlTable) -> tuple[tuple[float, float, float, float], ...]:
+def _poses(root: TomlTable) -> tuple[tuple[float, ...], ...]:
     """A calibrate task's poses: 2 to `MAX_POSES` lists of [x, y, z, pitch]."""
     value = root.data.get("poses")
     if root.data.get("kind") != "calibrate":

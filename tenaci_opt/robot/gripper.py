@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
 
 from ..core.errors import InvalidInputError
 from .servo_map import CENTER_TICK, TICKS_PER_TURN
@@ -23,7 +26,10 @@ JAW_HALF_WIDTH_M = 0.021
 REFERENCE_TICKS = {"open": 1700, "hold_cube": 2600, "hold_pen": 2350, "closed": 2647}
 
 
-def opening_from_servo_angle(angle: float) -> float:
+Angle = TypeVar("Angle", float, np.ndarray)  # one angle, or an array of them
+
+
+def opening_from_servo_angle(angle: Angle) -> Angle:
     slope = (FINGER_CLOSED_M - FINGER_OPEN_M) / (_SERVO_AT_CLOSED_RAD - _SERVO_AT_OPEN_RAD)
     return FINGER_OPEN_M + (angle - _SERVO_AT_OPEN_RAD) * slope
 

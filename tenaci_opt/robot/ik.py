@@ -45,7 +45,7 @@ class IKSolution:
     @property
     def any_valid(self) -> np.ndarray:
         """(...,) some branch is usable."""
-        return self.within_limits.any(axis=-1)
+        return np.asarray(self.within_limits.any(axis=-1))
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 from pathlib import Path
+from typing import Any
 
 from ..core.errors import InvalidInputError, RobotFileError
 from ..core.toml_fields import TomlTable
@@ -96,7 +97,7 @@ def load_servo_model(path: str | Path) -> ServoParams:
                                                       RobotFileError)
     names = [f.name for f in fields(ServoParams)]
     table.only(*names)
-    values = {}
+    values: dict[str, Any] = {}
     for name in names:
         if not table.has(name):
             continue

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -137,7 +138,8 @@ class ServoParams:
 
     def for_joint(self, joint: int) -> ServoParams:
         """The parameters of one joint's servo (for one servo on its own, as the emulator's)."""
-        values = {name: float(self.joint_values(name, joint + 1)[joint]) for name in PER_JOINT}
+        values: dict[str, Any] = {name: float(self.joint_values(name, joint + 1)[joint])
+                                  for name in PER_JOINT}
         return replace(self, **values)
 
     def write_delay(self) -> float:

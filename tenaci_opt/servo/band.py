@@ -9,6 +9,7 @@ loads give (docs/servo-model.md says where each comes from). Every joint draws i
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +65,7 @@ def band_params(base: ServoParams | None = None, samples: int = DEFAULT_SAMPLES,
     rng = np.random.default_rng(seed)
     out = [base]
     for _ in range(samples - 1):
-        values = {}
+        values: dict[str, Any] = {}
         for name, (low, high) in RANGES.items():
             drawn = rng.uniform(low, high, joints if name in PER_JOINT else None)
             values[name] = tuple(float(v) for v in drawn) if name in PER_JOINT \

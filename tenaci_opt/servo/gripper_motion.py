@@ -113,6 +113,7 @@ def simulate_gripper(move: GripperMove, params: ServoParams | None = None,
 
 def grasp_end(move: GripperMove) -> float:
     """The opening at which a grasp ends: on the object's faces, or at a goal short of them."""
+    assert move.width is not None  # a grasp closes on an object
     return max(contact_opening(move.width), move.goal)
 
 

@@ -137,6 +137,6 @@ class Profile:
         if new.span != self.span or new.ta != self.ta:
             raise InvalidInputError("goals to some joints only must keep the profile registers")
         t0 = np.where(joints, t, np.broadcast_to(self.t0, x.shape))
-        return Profile(t0, *(np.where(joints, a, b) for a, b in (
-            (new.x0, self.x0), (new.v0, self.v0), (new.goal, self.goal))),
-            self.span, self.ta, np.where(joints, new.cruise, self.cruise))
+        return Profile(t0, np.where(joints, new.x0, self.x0), np.where(joints, new.v0, self.v0),
+                       np.where(joints, new.goal, self.goal), self.span, self.ta,
+                       np.where(joints, new.cruise, self.cruise))

@@ -57,7 +57,7 @@ def _strokes(plan: Plan) -> list[np.ndarray]:
         else:
             if current and len(current) > 1:
                 strokes.append(np.array(current))
-            current = [(w.x, w.y)] if w.role is Role.STOP else None
+            current = [(w.x, w.y)] if w.role is Role.STOP else []
     if current and len(current) > 1:
         strokes.append(np.array(current))
     return strokes
@@ -135,7 +135,7 @@ def _accuracy(deviation: np.ndarray, drawing_time: float,
         return DrawingAccuracy(float("nan"), float("nan"), drawing_time, 0)
     accuracy = DrawingAccuracy(float(np.sqrt(np.mean(deviation**2))), float(deviation.max()),
                                drawing_time, int(deviation.size))
-    if shape is None:
+    if shape is None or shift is None:
         return accuracy
     return replace(accuracy, shape_rms_mm=float(np.sqrt(np.mean(shape**2))),
                    shape_max_mm=float(shape.max()), shift_mm=float(np.linalg.norm(shift)))

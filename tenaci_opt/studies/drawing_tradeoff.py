@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +50,7 @@ PACE_STEPS = 6  # halvings (in log scale) of a stroke's pace between 0.1 and 1: 
 PEN_LENGTH = BaselineParams.pen_z
 # the pen in its holder, held by the gripper, and its drag on the paper: the middle of their
 # ranges (`servo.band.RANGES`)
-DRAWING_LOADS = {"payload": 0.02, "pen_drag": 0.25}
+DRAWING_LOADS: dict[str, Any] = {"payload": 0.02, "pen_drag": 0.25}
 
 
 def drawing_params(base: ServoParams | None = None) -> ServoParams:

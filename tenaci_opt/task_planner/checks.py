@@ -6,7 +6,9 @@ and reach the stops. The clear ones are then timed with ruckig (`estimate.rest_t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -101,7 +103,7 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
                  "opening at the release")
     allowed = finger_pairs({transfer.cube, *supports})
     opening_world = world_of(arm, opening)
-    rows = [(end, (0,), held, world_of(arm, at_stop), allowed, names[0])]
+    rows: list[tuple] = [(end, (0,), held, world_of(arm, at_stop), allowed, names[0])]
     rows += [(end, (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
         cube, LEG_HEIGHTS[h]))), allowed, names[1]) for h in range(1, len(LEG_HEIGHTS))]
     rows += [(end, tuple(range(len(LEG_HEIGHTS))), opened, opening_world, allowed, names[2]),
@@ -242,7 +244,7 @@ def cube_path_miss(transfer: Transfer, grasps: Grasps) -> Miss | None:
 
 
 def clear_candidates(arm: Arm, transfer: Transfer,
-                     extra: list[tuple[Candidate, np.ndarray, np.ndarray]] = (),
+                     extra: Sequence[tuple[Candidate, np.ndarray, np.ndarray]] = (),
                      grasps: Grasps | None = None) -> Checked:
     """The fastest clear candidates (at most ENOUGH, plus any clear `extra` ones), checked a
     batch at a time in order of their bound, those with room where there are any; the
@@ -255,7 +257,9 @@ def clear_candidates(arm: Arm, transfer: Transfer,
     cube_miss = cube_path_miss(transfer, grasps)
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
-    roomy, tight, nearest, tried, reference_miss = [], [], None, 0, None
+    roomy: list[Any] = []
+    tight: list[Any] = []
+    nearest, tried, reference_miss = None, 0, None
     near_misses: list[tuple[float, Candidate]] = []  # (shortfall, candidate) within REFINE
 
     def record(candidate: Candidate, verdict: Verdict):

@@ -279,7 +279,7 @@ def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
     solids = [solid for boxes in others for solid in boxes.solids]
     near = _near(mine.lo.min(axis=0), mine.hi.max(axis=0),
                  np.concatenate([b.lo for b in others]), np.concatenate([b.hi for b in others]),
-                 _NEAR) if others else []
+                 _NEAR) if others else np.zeros(0, dtype=bool)
     request = fcl.DistanceRequest(enable_signed_distance=True)
     worst = None
     height = _object_height(obj)

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..core.errors import TenaciError
+from ..program.cube_actions import MoveCube, RotateCube
 from ..program.task_file import Task
 from ..program.tasks import Program, build_program
 from ..robot.arm import Arm
@@ -101,7 +102,8 @@ def reference_transfers(task: Task, arm: Arm, program: Program | None = None
         elif waypoint.gripper > before.gripper:
             releases.append(waypoint.pose)
     out = []
-    for action, grasp, release in zip(program.actions, grasps, releases, strict=False):
-        turn = TURN[action.rotation] if hasattr(action, "rotation") else 0.0
+    cube_actions = [a for a in program.actions if isinstance(a, MoveCube | RotateCube)]
+    for action, grasp, release in zip(cube_actions, grasps, releases, strict=False):
+        turn = TURN[action.rotation] if isinstance(action, RotateCube) else 0.0
         out.append((action.cube, turn, (action.finish.x, action.finish.y), grasp, release))
     return out

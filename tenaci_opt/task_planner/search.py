@@ -16,6 +16,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -134,12 +135,11 @@ class _Search:
             self.references[key, index] = reference_candidate(self.arm, transfer,
                                                               self.reference, index)
         reference, note = self.references[key, index]
-        key = (*key, index if reference is not None else -1)
-        if key not in self.cache:
-            self.cache[key] = clear_candidates(self.arm, transfer,
-                                               [reference] if reference is not None else [],
-                                               self.grasps)
-        return self.cache[key], note
+        checked_key = (*key, index if reference is not None else -1)
+        if checked_key not in self.cache:
+            self.cache[checked_key] = clear_candidates(
+                self.arm, transfer, [reference] if reference is not None else [], self.grasps)
+        return self.cache[checked_key], note
 
     # -- one cube -----------------------------------------------------------------------
 
@@ -152,7 +152,7 @@ class _Search:
         start = earlier[-1].checked.clear[0].q_place if earlier else None
         name = intent.cube.name
         current = tuple(float(v) for v in objects[name].position[:2])
-        best, misses = None, []
+        best, misses = None, list[Any]()
         sequences = rotation_sequences(objects[name].red, intent.face)
         if not sequences[0] and math.dist(current, intent.finish) < 1e-6:
             return [], objects
@@ -259,7 +259,7 @@ def choose_stops(task: Task, arm: Arm, scene: Scene | None = None,
     orders = [intents]
     if task.kind == "stack":
         orders += [list(p) for p in itertools.permutations(intents)][1:]
-    first_error = None
+    first_error: TaskInfeasibleError | None = None
     for order in orders:
         objects = {o.name: o for o in scene.objects}
         steps: list[Step] = []
@@ -273,5 +273,6 @@ def choose_stops(task: Task, arm: Arm, scene: Scene | None = None,
         chosen, estimate = ranked(arm, steps)
         return TaskStops(tuple(steps), tuple(chosen), tuple(i.cube.name for i in order),
                          estimate, time.perf_counter() - began, tuple(objects.values()))
+    assert first_error is not None  # every order was tried, and each failed
     raise first_error
 

@@ -129,15 +129,16 @@ def clearance_with_series(plan: Plan, arm: Arm, scene: Scene, margin: float = 0.
         q = stage.q if previous_q is None else np.vstack([previous_q, stage.q])
         times = stage.t if previous_q is None else np.concatenate([[stage.t[0]], stage.t])
         if continuous:
-            for contact in world.swept_contacts(q, path_opening, ctx.attachment,
-                                                touching=ctx.touching):
-                record("continuous", k, _time_at(times, contact.sample, contact.fraction),
-                       contact.body, contact.obj)
+            for swept in world.swept_contacts(q, path_opening, ctx.attachment,
+                                              touching=ctx.touching):
+                record("continuous", k, _time_at(times, swept.sample, swept.fraction),
+                       swept.body, swept.obj)
         own = self_collision.check(q, path_opening, ctx.attachment, between=continuous)
         for contact in own.contacts:
             record("self", k, _time_at(times, contact.sample, contact.fraction),
                    contact.body, contact.other, contact.distance)
-        if own.closest_pair is not None and (closest_self["distance_m"] is None
+        if own.closest_pair is not None and own.closest_sample is not None and (
+                closest_self["distance_m"] is None
                                              or own.closest < closest_self["distance_m"]):
             closest_self.update(distance_m=own.closest, stage=k,
                                 time=_time_at(times, own.closest_sample, 0.0),

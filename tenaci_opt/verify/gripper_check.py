@@ -63,14 +63,15 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
             continue
         event = events.get(k)
         kind = {"grasp": GRASP, "release": RELEASE}.get(event.kind if event else "", "move")
-        width = event.width if kind in (GRASP, RELEASE) else None
+        width = event.width if event is not None and kind in (GRASP, RELEASE) else None
         row: dict[str, Any] = {"stage": k, "timed": True, "kind": action.kind,
                                "hold_s": action.hold_s}
         trouble = []
         if action.kind != kind:
             trouble.append(f"planned as a {action.kind}, the world makes it a {kind}")
         if (width is None) != (action.width is None) or (
-                width is not None and abs(width - action.width) > WIDTH_TOLERANCE):
+                width is not None and action.width is not None
+                and abs(width - action.width) > WIDTH_TOLERANCE):
             trouble.append(f"width {action.width} m, the object's is {width}")
         registers = ProfileRegisters(action.span_ms, action.acceleration_ms)
         move = GripperMove(start if start is not None else stage.gripper, stage.gripper,
@@ -78,7 +79,8 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
         if kind == GRASP and abs(action.done - grasp_end(move)) > 1e-6:
             trouble.append(f"a grasp must end on the faces ({grasp_end(move):.5f} m), "
                            f"not {action.done:.5f} m")
-        if kind == RELEASE and action.done < contact_opening(width + 2 * RELEASE_GAP) - 1e-9:
+        if kind == RELEASE and width is not None \
+                and action.done < contact_opening(width + 2 * RELEASE_GAP) - 1e-9:
             trouble.append(f"the arm leaves with the pads {action.done:.5f} m open, not clear "
                            f"of the {width * 1000:.1f} mm object's faces")
         if start is None or not changed:

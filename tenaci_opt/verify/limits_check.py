@@ -66,10 +66,10 @@ def check_limits(plan: Plan, limits: JointLimits, jump: float = DEFAULT_JUMP,
         t_dense, q_dense = dense_positions(stage)
         for times, q in ((stage.t, stage.q), (t_dense, q_dense)):
             excess = np.maximum(q - upper, lower - q)
-            i, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
-            if excess[i, j] > position["excess_rad"]:
-                position.update(excess_rad=float(excess[i, j]), stage=k, time=float(times[i]),
-                                joint=int(j) + 1)
+            at, joint = (int(v) for v in np.unravel_index(int(np.argmax(excess)), excess.shape))
+            if excess[at, joint] > position["excess_rad"]:
+                position.update(excess_rad=float(excess[at, joint]), stage=k,
+                                time=float(times[at]), joint=joint + 1)
         delta = np.abs(np.diff(stage.q, axis=0))
         steps = delta.max(axis=1) if stage.t.size > 1 else np.zeros(0)
         allowed = (np.diff(stage.t)[:, None] * bounds["velocity"]).min(axis=1)

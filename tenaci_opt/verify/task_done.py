@@ -22,7 +22,7 @@ class CubeOutcome:
 
     name: str
     field: str
-    position: tuple[float, float, float]
+    position: tuple[float, ...]  # (3,) m
     face: str
     on: str
     problems: tuple[str, ...]

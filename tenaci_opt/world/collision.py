@@ -94,7 +94,7 @@ def static_solids(objects) -> list[_StaticSolid]:
 def solids_distance(a: _StaticSolid, b: _StaticSolid, request: fcl.DistanceRequest) -> float:
     """The distance of two placed solids (negative: how deep they overlap), as
     `signed_distance` measures it."""
-    if a.box is not None and b.box is not None:
+    if a.box is not None and b.box is not None and a.half is not None and b.half is not None:
         depth = float(penetration(a.box[:3, 3], a.box[:3, :3], a.half, b.box[:3, 3],
                                   b.box[:3, :3], b.half))
         if depth >= -TOUCHING:
@@ -106,7 +106,7 @@ def signed_distance(solid: _MovingSolid, pose: np.ndarray, static: _StaticSolid,
                     request: fcl.DistanceRequest) -> float:
     """The distance of a moving solid at world `pose` to a static one (negative: how deep
     they overlap). Two boxes in contact get the depth of their separating axes."""
-    if solid.is_box and static.box is not None:
+    if solid.is_box and static.box is not None and static.half is not None:
         depth = float(penetration(pose[:3, 3], pose[:3, :3], solid.half, static.box[:3, 3],
                                   static.box[:3, :3], static.half))
         if depth >= -TOUCHING:
@@ -219,7 +219,8 @@ class CollisionWorld:
         pair_body = [""] * n
         pair_obj = [""] * n
         solids, poses = self.solid_poses(q, opening, attachment)
-        checks = []  # (lower bound, sample, solid index, static index, may touch) to measure
+        # (lower bound, sample, solid index, static index, may touch) to measure
+        checks: list[tuple] = []
         for s_index, (solid, pose) in enumerate(zip(solids, poses, strict=True)):
             lo, hi = world_aabb(pose, solid.half)
             pairs = [(solid.body, st.owner) for st in self.statics]

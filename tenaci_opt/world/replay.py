@@ -45,7 +45,7 @@ _FACES = {"front": (1.0, 0.0, 0.0), "back": (-1.0, 0.0, 0.0), "up": (0.0, 0.0, 1
 
 @dataclass(frozen=True, eq=False)
 class StageContext:
-    opening: float
+    opening: float | np.ndarray  # m; per set-point where the fingers move in the stage
     attachment: Attachment | None
     objects: tuple[SceneObject, ...]
     touching: frozenset  # (body, object) pairs that may touch, up to the tolerance

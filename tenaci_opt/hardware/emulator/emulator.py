@@ -188,7 +188,9 @@ class BusEmulator:
     def _load(self, now: float):
         """Gravity on the joint servos, at the pose they stand in now."""
         self._loaded_at = now
-        joints = self.arm.servos.joint_ids if self.arm is not None else ()
+        if self.arm is None:
+            return
+        joints = self.arm.servos.joint_ids
         if not joints or any(i not in self.servos for i in joints):
             return
         ticks = [self.servos[i].value("present_position") for i in joints]
@@ -327,7 +329,7 @@ class BusEmulator:
             return
         width = self.grip_width if self._widths is None else (
             self._widths[0] if self._widths else None)
-        if width is None:
+        if not isinstance(width, float | int):
             return
         faces = servo_angle_from_opening(contact_opening(width))
         if faces < target:

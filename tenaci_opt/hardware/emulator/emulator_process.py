@@ -149,6 +149,7 @@ class EmulatorProcess:
         return self._receive(REPLY_TIMEOUT_S, method)
 
     def _receive(self, timeout: float, what: str):
+        assert self._process is not None and self._process.stdout is not None  # started
         ready, _, _ = select.select([self._process.stdout], [], [], timeout)
         if not ready:
             raise EmulatorProcessError(

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 from ...core.errors import InvalidInputError
 
@@ -56,5 +56,5 @@ class Fault:
             raise InvalidInputError(
                 f"fault {text!r}: write KIND:ID@SECONDS or KIND:ID@SECONDSxCOUNT, e.g. "
                 f"overload:12@2.5 or drop:13@1x3; kinds: {', '.join(KINDS)}")
-        return cls(match["kind"], int(match["id"]), float(match["at"]),
+        return cls(cast(FaultKind, match["kind"]), int(match["id"]), float(match["at"]),
                    int(match["count"] or 1))

@@ -85,6 +85,18 @@ class _Stop(Exception):
         self.kind, self.message, self.servo = kind, message, servo
 
 
+@dataclass
+class _RunStats:
+    """What a run counts as it goes, for its summary."""
+
+    jitter: list[float] = field(default_factory=list)  # s each write came after its time
+    worst: float = 0.0  # rad: the worst tracking error read
+    worst_servo: int | None = None
+    reads: int = 0
+    cycles: int = 0
+    written: dict[str, list[float]] = field(default_factory=dict)  # segment: first, last
+
+
 class Executor:
     def __init__(self, arm: Arm, settings: ExecutorSettings, log_path: str | Path,
                  servo_params: ServoParams | None = None):
@@ -171,8 +183,7 @@ class Executor:
                         dry_run=s.dry_run, read_every=self.budget.read_every,
                         started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                         present=q_present.round(6).tolist())
-        self._stats = {"jitter": [], "worst": 0.0, "worst_servo": None, "reads": 0,
-                       "cycles": 0, "written": {}}
+        self._stats = _RunStats()
         # (time, goals) written over the last lead time and a little more: what the tracking
         # check interpolates, every read (400 entries cost 0.1 ms a read, 17 0.02 ms); kept
         # by time, not by count, as late cycles go out back to back
@@ -340,7 +351,7 @@ class Executor:
             raise _Stop("communication", str(exc), exc.servo_id) from None
         except HardwareError as exc:
             raise _Stop("hardware", str(exc), exc.servo_id) from None
-        self._stats["reads"] += 1
+        self._stats.reads += 1
         return state
 
     def _wait_until(self, deadline: float):
@@ -368,14 +379,14 @@ class Executor:
         bar = self._progress(segment.name, len(goals))
         self._event("segment", f"{segment.name}: {len(goals)} cycles")
         base = time.monotonic() + period
-        k, sent = 0, set()  # sent: the gripper commands already out (a pause repeats k)
+        k, sent = 0, set[int]()  # sent: the gripper commands already out (a pause repeats k)
         while k < len(goals):
             scheduled = base + k * period
             self._wait_until(scheduled)
             if checks:
                 self._check_stop()
             written = time.monotonic()
-            self._stats["jitter"].append(written - scheduled)
+            self._stats.jitter.append(written - scheduled)
             if written - scheduled > period:
                 # The host stalled past a whole period: the schedule moves on from now, so the
                 # goals stay continuous (catching up would write a burst the servos cannot
@@ -384,11 +395,11 @@ class Executor:
             goal = segment.goal_written(k)
             self._write_goals(goal)
             write_s = time.monotonic() - written
-            self._stats["cycles"] += 1
-            self._stats["written"].setdefault(segment.name, [written, written])[1] = written
+            self._stats.cycles += 1
+            self._stats.written.setdefault(segment.name, [written, written])[1] = written
             self._remember(written - self.t0, goals[k])
             self._last = (goal, stream.velocity[k], stream.acceleration[k])
-            record = {"k": self._stats["cycles"], "phase": segment.name,
+            record = {"k": self._stats.cycles, "phase": segment.name,
                       "t": round(written - self.t0, 6), "goal": goal.round(6).tolist(),
                       "written": not s.dry_run, "write_ms": round(write_s * 1000, 3)}
             if segment.written is not None:
@@ -437,10 +448,11 @@ class Executor:
                 # the hold's last cycle: its goals already leave the stop (ruckig aims a
                 # period ahead)
                 times = segment.stream.command.t
+                assert self._gripper is not None  # set up with the first gripper command
                 self._gripper.leave = min(int(np.searchsorted(times, command.hold_end - 1e-9)),
                                           len(times) - 1)
             sent.add(k)
-        if self._stats["cycles"] % self.budget.read_every:
+        if self._stats.cycles % self.budget.read_every:
             return False
         started = time.monotonic()
         state = self._read()
@@ -455,7 +467,7 @@ class Executor:
             over = k + 1 < len(goals) and bool(np.max(np.abs(goals[k + 1] - goals[k]))
                                                > STILL_RAD)
         paused = waiting and over
-        if paused and self._gripper.late_since is None:
+        if paused and self._gripper is not None and self._gripper.late_since is None:
             self._gripper.late_since = self._now()
         return paused
 
@@ -474,8 +486,8 @@ class Executor:
         low, high = self._goals_between(t_read - self.stream_settings.lead_time, t_read)
         error = np.maximum(np.maximum(low - q, q - high), 0.0)
         j = int(np.argmax(error))
-        if error[j] > self._stats["worst"]:
-            self._stats["worst"], self._stats["worst_servo"] = float(error[j]), \
+        if error[j] > self._stats.worst:
+            self._stats.worst, self._stats.worst_servo = float(error[j]), \
                 self.joint_ids[j]
         fields["tracking"] = round(float(error[j]), 6)
         if error[j] > self.settings.max_tracking_error:
@@ -560,9 +572,9 @@ class Executor:
             self.bus.sync_write("goal_position", ticks)
         except (ExecutionError, OSError):
             return
-        self._stats["cycles"] += 1
+        self._stats.cycles += 1
         goal = self.arm.servos.from_ticks(np.array([ticks[i] for i in self.joint_ids]))
-        self.log.cycle(k=self._stats["cycles"], phase="hold", t=round(written - self.t0, 6),
+        self.log.cycle(k=self._stats.cycles, phase="hold", t=round(written - self.t0, 6),
                        goal=goal.round(6).tolist(), written=True)
 
     def _final_error(self, streamed: StreamedPlan) -> float | None:
@@ -577,16 +589,16 @@ class Executor:
     def _plan_seconds(self) -> float | None:
         """s from the plan's first goal written to its last, and the period that one takes:
         the whole task as the arm runs it (it trails its goals alike at both ends)."""
-        span = self._stats["written"].get("plan")
+        span = self._stats.written.get("plan")
         return None if span is None else span[1] - span[0] + self.settings.period
 
     def _summary(self, fault: _Stop | None, final: float | None) -> RunSummary:
-        jitter = np.abs(np.array(self._stats["jitter"] or [0.0])) * 1000
+        jitter = np.abs(np.array(self._stats.jitter or [0.0])) * 1000
         return RunSummary(
             completed=fault is None, log_path=self.log_path, duration_s=self._now(),
-            cycles=self._stats["cycles"], reads=self._stats["reads"],
-            worst_tracking_rad=self._stats["worst"],
-            worst_tracking_servo=self._stats["worst_servo"],
+            cycles=self._stats.cycles, reads=self._stats.reads,
+            worst_tracking_rad=self._stats.worst,
+            worst_tracking_servo=self._stats.worst_servo,
             jitter_p50_ms=float(np.percentile(jitter, 50)),
             jitter_p99_ms=float(np.percentile(jitter, 99)),
             late_cycles=int(np.sum(jitter > 500 * self.settings.period)),

@@ -52,8 +52,9 @@ class GripperWatch:
             there = abs(ticks - self.goal_ticks) <= self.tolerance_ticks
             return DONE if there or not moving else WAITING
         opening = self.gripper.opening_of_ticks(ticks)
-        if self.action.kind == GRASP and self.goal < contact_opening(self.action.width) \
-                and opening < contact_opening(self.action.width) \
+        width = self.action.width
+        if self.action.kind == GRASP and width is not None \
+                and self.goal < contact_opening(width) and opening < contact_opening(width) \
                 - GRIP_TICKS * opening_per_tick():
             return MISSED
         done = action_done(self.action.kind, self.move, self.action.done, opening, current,

@@ -111,7 +111,7 @@ def load_run_log(path: str | Path) -> RunLog:
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:
         raise RunLogError(path, None, f"cannot read the file ({exc.strerror})") from None
-    records = []
+    records: list[dict] = []
     for number, line in enumerate(lines, 1):
         if not line.strip():
             continue

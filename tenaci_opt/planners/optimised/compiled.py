@@ -25,6 +25,7 @@ import warnings
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
@@ -72,7 +73,7 @@ def function(name: str, inputs: list, outputs: list, variables: int = 1) -> ca.F
     command = compiler()
     if command is None:
         return ca.Function(name, inputs, outputs, {"is_diff_in": differentiable})
-    options = {"is_diff_in": differentiable, "jit": True, "jit_name": name,
+    options: dict[str, Any] = {"is_diff_in": differentiable, "jit": True, "jit_name": name,
                "jit_temp_suffix": False, "jit_cleanup": False, "compiler": "shell",
                # the scratch folder goes when this process ends, files and all
                "jit_options": {"flags": FLAGS, "compiler": command, "verbose": False,

@@ -27,7 +27,7 @@ OFF = "TENACI_OPT_COMPILE"
 
 def code_key() -> str:
     """What the compiled functions depend on: CasADi's version and the source that builds them."""
-    digest = hashlib.sha256(ca.__version__.encode())
+    digest = hashlib.sha256(str(ca.__version__).encode())  # type: ignore[attr-defined]
     package = Path(__file__).resolve().parents[2]
     sources = sorted((package / "planners" / "optimised").glob("*.py"))
     for path in [*sources, package / "robot" / "fk_symbolic.py", package / "robot" / "dh.py"]:
@@ -91,15 +91,19 @@ def _pid_file() -> Path:
 
 
 def warm_up(task: str, robot: str | None) -> None:
-    from ...pipeline import plan_task
+    from ...program.task_file import load_task
     from ...robot import Arm, load_robot
+    from ..task_problem import task_problem
     from .planner import OptimisedPlanner
     from .solve import OptimiserSettings
 
     os.nice(10)  # the user's own work comes first
     arm = load_robot(robot) if robot else Arm.default()
     # one thread: ccache gets each function once, and the machine keeps a core
-    plan_task(task, OptimisedPlanner(OptimiserSettings(threads=1)), arm, verify=False)
+    planner = OptimisedPlanner(OptimiserSettings(threads=1))
+    posed = task_problem(load_task(task), planner, arm, planner.default_period,
+                         planner.default_margin)
+    planner.plan(posed.problem)
     write_text_atomic(marker(), f"compiled by a warm-up on {task}\n")
     print(f"warm: {marker()}")
 

@@ -17,7 +17,7 @@ from ...plans.interpolation import on_grid, sample_times
 from ...plans.plan import Plan, Stage
 from ...robot.collision_bodies import GRIPPER_BODIES
 from ...world.collision import CollisionWorld
-from ...world.replay import replay
+from ...world.replay import StageContext, replay
 from ..base import PlanningProblem
 from ..baseline_scaled import BaselineScaledPlanner
 from .arm_floor import SMOOTHING_ERROR, link_floor_heights
@@ -170,7 +170,8 @@ class OptimisedPlanner:
                 return exact
         return stage
 
-    def _contexts(self, arm, waypoints, motions: list[Motion], stop_q, scene) -> list:
+    def _contexts(self, arm, waypoints, motions: list[Motion], stop_q, scene
+                  ) -> tuple[StageContext, ...]:
         """The world at each motion (what is carried, what may be touched), from a plan that
         jumps from stop to stop: the gripper acts only at stops."""
         stages = [Stage(t=np.array([0.0, 1.0]), q=np.stack([stop_q[m.start], stop_q[m.end]]),
@@ -408,14 +409,14 @@ class OptimisedPlanner:
 
     @staticmethod
     def _fcl_clearance(world: CollisionWorld, solution: MotionSolution, ctx, motion: Motion,
-                       margin: float) -> float:
+                       margin: float) -> tuple[float, str]:
         """The smallest FCL clearance along the solution, in units the margin applies to: on
         the vertical legs a carried cube sits as low as its holder lets it (5 mm above the
         board), so there the requirement is only to touch nothing (the shortfall below the
         margin is forgiven)."""
         times = np.append(np.arange(0.0, solution.duration, CHECK_STEP), solution.duration)
         q = solution.sample(times)
-        allowed = frozenset()
+        allowed: frozenset[tuple[str, str]] = frozenset()
         if ctx.attachment is not None and ctx.attachment.obj.kind == "pen":
             # the pen writes on the paper: the verification checks that it never goes in
             allowed = frozenset({(ctx.attachment.body, "floor")})

@@ -7,7 +7,7 @@ the FCL check after the solve finds, and the planner grows the spheres and solve
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from itertools import product
 
 import numpy as np
@@ -39,10 +39,11 @@ class Spheres:
     radii: np.ndarray
     fingers: np.ndarray  # (n,) bool
     carried: np.ndarray  # (n,) bool: on the carried object
-    pen_tip: np.ndarray | None = None  # (n,) bool; None: no pen
+    # (n,) bool; none given: no pen
+    pen_tip: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __post_init__(self):
-        if self.pen_tip is None:
+        if self.pen_tip.size == 0 and len(self.radii):
             object.__setattr__(self, "pen_tip", np.zeros(len(self.radii), dtype=bool))
 
     def grown(self, by: float) -> Spheres:
@@ -128,11 +129,8 @@ def scene_boxes(objects: list[SceneObject]) -> Boxes:
     holder becomes a solid block as high as its walls: nothing but its own cube goes in)."""
     centres, halves, yaws, owners = [], [], [], []
     for obj in objects:
-        corners = []
-        for p in obj.primitives:
-            for signs in product((-1.0, 1.0), repeat=3):
-                corners.append((p.pose @ np.append(p.half_extents * signs, 1.0))[:3])
-        corners = np.array(corners)
+        corners = np.array([(p.pose @ np.append(p.half_extents * signs, 1.0))[:3]
+                            for p in obj.primitives for signs in product((-1.0, 1.0), repeat=3)])
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         centres.append((obj.pose @ np.append((lo + hi) / 2, 1.0))[:3])
         halves.append((hi - lo) / 2)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 from functools import cache
+from typing import Literal
 
 import numpy as np
 
@@ -245,7 +246,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     else:
         x0 = warm
     x0 = np.clip(x0, lbx, ubx)
-    order = "F"  # CasADi vec() stacks columns
+    order: Literal["F"] = "F"  # CasADi vec() stacks columns
     point = leg_point(spheres)
     anchors = leg_anchors(arm, motion, q_start, q_end, point)
     p = np.concatenate([
@@ -268,7 +269,7 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     Q, _, _, _, h = layout.unpack(x0)
     limited = near_limits(Q.T, h, lower, upper, a_max)
     pen = bool(spheres.pen_tip.any())
-    seconds, iterations = 0.0, []
+    seconds, iterations = 0.0, list[tuple[str, int]]()
     while True:
         structure = structure_of(motion, rows, pairs, solid_rows, limited, pen)
         x, name, status, success, spent = _solve(arm, structure, x0, p, lbx, ubx,

@@ -24,7 +24,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -178,7 +178,10 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
     pair_blocks = [(block, (pairs_function(arm, block.stop - block.start), pair_centre[:, block],
                             pair_radius[block], box_c[:, block], box_h[:, block],
                             box_yaw[block])) for block in _blocks(P)]
-    g, lbg, ubg, cost = [], [], [], 0
+    g: list[Any] = []
+    lbg: list[np.ndarray] = []
+    ubg: list[np.ndarray] = []
+    cost: Any = 0
 
     def add(expr, low, high):
         g.append(expr)
@@ -215,18 +218,21 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
             add(pairs(q, *pair_data, relief[block, k], margin), 0.0, np.inf)
 
     nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
-    lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
-    own = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
+    lower, upper = np.concatenate(lbg), np.concatenate(ubg)
+    own: dict[str, Any] = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
     if solver == "ipopt" and any(kind == "segment" for kind, _ in structure.phases):
         own["max_iter"] = STROKE_MAX_ITERATIONS
     # without compiled functions, one expanded graph evaluates 2.5x as fast as the calls to
     # interpreted ones (and builds 10x as slowly)
-    options = {**SOLVER_OPTIONS, "expand": compiled.compiler() is None, solver: own}
+    options: dict[str, Any] = {**SOLVER_OPTIONS, "expand": compiled.compiler() is None,
+                               solver: own}
     if solver == "fatrop":
-        options |= {"structure_detection": "auto", "equality": [bool(e) for e in lbg == ubg]}
+        options |= {"structure_detection": "auto",
+                    "equality": [bool(e) for e in np.equal(lower, upper)]}
     with compiled.compiling():  # the solver compiles the knot functions' derivatives it needs
         built = ca.nlpsol("motion", solver, nlp, options)
-    return MotionNLP(structure, built, layout, _units(layout), lbg, ubg, int(own["max_iter"]))
+    return MotionNLP(structure, built, layout, _units(layout), lower, upper,
+                     int(own["max_iter"]))
 
 
 def _blocks(count: int) -> list[slice]:
