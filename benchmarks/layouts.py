@@ -30,7 +30,7 @@ from tenaci_opt.batch import KINDS, generate_layouts
 def one_layout(path: str) -> dict:
     from tenaci_opt import Arm, TenaciError, load_task, plan_task, verify_plan
     from tenaci_opt.planners import PlanningProblem
-    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserReport, OptimiserSettings
     from tenaci_opt.program import build_program, task_scene
     from tenaci_opt.task_planner import TaskInfeasibleError, choose_stops
 
@@ -56,13 +56,13 @@ def one_layout(path: str) -> dict:
         return row
     row["plan_s"] = time.perf_counter() - started
     row["search_s"] = plan.settings["task_planner"]["planning_s"]
-    report = plan.settings["optimiser"]
-    fallbacks = report["fallbacks"]
+    report = OptimiserReport.of(plan)
+    fallbacks = report.fallbacks
     if not plan.verification.passed:
         row.update(status="failed", reason=plan.verification.summary)
     elif fallbacks:
         row.update(status="fallback", reason="; ".join(
-            m.get("reason", "") for m in report["motions"] if m["status"] == "fallback"))
+            m.reason or "" for m in report.motions if m.status == "fallback"))
     else:
         row["status"] = "ok"
     row["duration"] = plan.duration
@@ -74,9 +74,10 @@ def one_layout(path: str) -> dict:
                                              planner.default_period, scene=scene))
     reference = replace(reference, verification=verify_plan(reference, arm, scene,
                                                             margin=planner.default_margin))
-    clean = reference.verification.passed and not reference.settings["optimiser"]["fallbacks"]
+    peer = OptimiserReport.of(reference)
+    clean = reference.verification.passed and not peer.fallbacks
     row["reference_clean"] = clean
-    if clean and not reference.settings["optimiser"]["stops_turned"]:
+    if clean and not peer.stops_turned:
         row["reference_duration"] = reference.duration
     return row
 

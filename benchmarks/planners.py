@@ -142,7 +142,7 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
 def solver_table(arm, paths) -> None:
     """The same NLPs solved by fatrop (IPOPT where it fails, the default) and by IPOPT alone:
     solve time per motion and the plan's duration."""
-    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserReport, OptimiserSettings
 
     if not paths:
         return
@@ -154,10 +154,10 @@ def solver_table(arm, paths) -> None:
             planner = OptimisedPlanner(OptimiserSettings(solver=solver, threads=1))
             plan_task(path, planner, arm)  # every NLP built
             planned = plan_task(path, planner, arm)
-            report = planned.plan.settings["optimiser"]["motions"]
-            runs[solver] = ([m["solve_s"] * 1000 for m in report if "solve_s" in m],
+            report = OptimiserReport.of(planned.plan).motions
+            runs[solver] = ([m.solve_s * 1000 for m in report if m.solve_s is not None],
                             planned.plan.duration,
-                            sum(m.get("solver") == "ipopt" for m in report))
+                            sum(m.solver == "ipopt" for m in report))
         fatrop, ipopt = runs["fatrop"], runs["ipopt"]
         print(f"{path.stem:<26}{np.median(fatrop[0]):>14.0f}{np.median(ipopt[0]):>14.0f}"
               f"{np.median(fatrop[0]) / np.median(ipopt[0]):>7.2f}{fatrop[1]:>10.2f}"
@@ -179,7 +179,7 @@ def main() -> None:
     if stack in paths:
         stack_timings(stack)
 
-    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserSettings
+    from tenaci_opt.planners.optimised import OptimisedPlanner, OptimiserReport, OptimiserSettings
 
     # each solve's time on its own: two at once share the cores' caches and run slower each
     one_at_a_time = OptimisedPlanner(OptimiserSettings(threads=1))
@@ -199,9 +199,9 @@ def main() -> None:
         started = time.perf_counter()
         optimised = plan_task(path, one_at_a_time, arm)
         task_seconds = time.perf_counter() - started
-        report = optimised.plan.settings["optimiser"]["motions"]
-        solves = [m["solve_s"] * 1000 for m in report if "solve_s" in m]
-        all_iterations += [sum(m["iterations"].values()) for m in report if "iterations" in m]
+        report = OptimiserReport.of(optimised.plan).motions
+        solves = [m.solve_s * 1000 for m in report if m.solve_s is not None]
+        all_iterations += [sum(m.iterations.values()) for m in report if m.iterations]
         ratios, jerk_costs = [], []
         for stage in optimised.plan.stages:
             if stage.interpolation != "optimised" or stage.duration < 1e-6 or \
@@ -230,7 +230,7 @@ def main() -> None:
         anywhere = f"{mm(scaled, 'min_clearance_m')}/{mm(optimised, 'min_clearance_m')}"
         solve = (f"{np.median(solves):.0f}/{np.percentile(solves, 95):.0f}" if solves else "-")
         bound_text = (f"{np.median(ratios):.2f}/{np.max(ratios):.2f}" if ratios else "-")
-        fallbacks = optimised.plan.settings["optimiser"]["fallbacks"]
+        fallbacks = OptimiserReport.of(optimised.plan).fallbacks
         whole = f"{scaled.plan.whole_time:.2f}/{optimised.plan.whole_time:.2f}"
         print(f"{path.stem:<26}{scaled.plan.duration:>9.2f}{optimised.plan.duration:>9.2f}"
               f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{whole:>13}"

@@ -72,16 +72,19 @@ def _summary(plan, label: str) -> str:
         lines.append(f"task planner: {len(rows)} transfers (cubes in the order "
                      f"{', '.join(searched['order'])}) in {searched['planning_s']:.2f} s; "
                      f"{free} rotated at a free site; the reference's stops kept for {kept}")
-    optimiser = plan.settings.get("optimiser")
-    if optimiser:
-        motions = optimiser["motions"]
-        done = sum(m["status"] == "optimised" for m in motions)
+    if "optimiser" in plan.settings:
+        from .planners.optimised.report import OptimiserReport
+
+        optimiser = OptimiserReport.of(plan)
+        assert optimiser is not None
+        motions = optimiser.motions
+        done = sum(m.status == "optimised" for m in motions)
         lines.append(f"optimised motions: {done} of {len(motions)}; fallbacks to "
-                     f"baseline-scaled: {optimiser['fallbacks']}")
+                     f"baseline-scaled: {optimiser.fallbacks}")
         for m in motions:
-            if m["status"] == "fallback":
-                lines.append(f"  fallback {m['from']} -> {m['to']}: {m['reason']}")
-        for turned in optimiser.get("stops_turned", []):
+            if m.status == "fallback":
+                lines.append(f"  fallback {m.start} -> {m.end}: {m.reason}")
+        for turned in optimiser.stops_turned:
             lines.append(f"  stop {turned['stop']!r} turned by {turned['pitch_change_rad']:+.2f} "
                          f"rad about its TCP (the task's pose touched "
                          f"{turned['reference_contact']})")

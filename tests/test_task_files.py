@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from tenaci_opt.planners.optimised import OptimiserReport
 from tenaci_opt.plans.derivatives import stage_derivatives
 from tenaci_opt.plans.plan_file import load_plan, save_plan
 
@@ -63,15 +64,15 @@ def test_task_file_plans_with_the_optimiser(planned, path, arm):
     every limit and clear by the margin, or falls back to baseline-scaled with its reason."""
     plan = planned(path, "optimised").plan
     assert plan.verification.passed, plan.verification.summary
-    report = plan.settings["optimiser"]
-    assert len(report["motions"]) > 0 and plan.verification.report.clearance.passed
+    report = OptimiserReport.of(plan)
+    assert len(report.motions) > 0 and plan.verification.report.clearance.passed
     v_max, a_max, j_max = (np.array(arm.limits.velocity), np.array(arm.limits.acceleration),
                            np.array(arm.limits.jerk))
-    for motion in report["motions"]:
-        if motion["status"] == "fallback":
-            assert motion["reason"]
-        elif motion["status"] == "optimised":
-            assert motion["min_clearance_m"] >= 0.005 - 1e-9
+    for motion in report.motions:
+        if motion.status == "fallback":
+            assert motion.reason
+        elif motion.status == "optimised":
+            assert motion.min_clearance_m >= 0.005 - 1e-9
     for stage in plan.stages:
         if stage.interpolation != "optimised":
             continue

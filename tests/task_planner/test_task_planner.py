@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from tenaci_opt.planners.optimised import OptimiserReport
 from tenaci_opt.program.faces import FACE_AFTER, ROTATIONS
 from tenaci_opt.program.task_file import load_task
 from tenaci_opt.task_planner.grip import face_cover, holds, tcp_for_centre
@@ -215,7 +216,7 @@ def test_the_demo_day_stack_is_built(arm, planned):
     result = planned(REPO / "tasks" / "2c-demo-day.toml", "optimised")
     plan, scene = result.plan, result.scene
     assert plan.verification.passed, plan.verification.summary
-    assert plan.settings["optimiser"]["fallbacks"] == 0
+    assert OptimiserReport.of(plan).fallbacks == 0
     releases, contexts = released_cubes(plan, arm, scene)
     place = np.array([0.15, 0.0])
     on_stack = [r for r in releases if np.linalg.norm(r[1][:2, 3] - place) < 0.002]
@@ -354,7 +355,7 @@ def test_a_hard_generated_layout_plans_clean(arm, path):
     result = plan_task(path, "optimised", arm)
     plan = result.plan
     assert plan.verification.passed, plan.verification.summary
-    assert plan.settings["optimiser"]["fallbacks"] == 0
+    assert OptimiserReport.of(plan).fallbacks == 0
     faces = red_faces(plan, arm, result.scene)
     _, contexts = released_cubes(plan, arm, result.scene)
     final = {o.name: o for o in contexts[-1].objects}

@@ -2,6 +2,7 @@
 fatrop or IPOPT."""
 
 from .planner import OptimisedPlanner
+from .report import MotionReport, OptimiserReport
 from .solve import (
     VELOCITY_SHARE,
     MotionSolution,
@@ -12,6 +13,8 @@ from .solve import (
 )
 
 __all__ = [
+    "MotionReport",
+    "OptimiserReport",
     "kept_bounds",
     "MotionSolution",
     "OptimisedPlanner",

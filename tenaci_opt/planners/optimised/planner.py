@@ -41,6 +41,7 @@ from .proxies import (
     solid_relief,
     sphere_centres,
 )
+from .report import MotionReport, OptimiserReport
 from .seed import seed_derivatives, seed_durations, seed_path, within_limits
 from .solve import (
     MotionSolution,
@@ -92,7 +93,8 @@ class OptimisedPlanner:
                    for m, (q, _), ctx in zip(motions, seeds, contexts, strict=True)]
         seeds = [self._seed(arm, m, waypoints, stop_q, fallback_plan) for m in motions]
         outcomes = self._solved(arm, problem, motions, seeds, contexts)
-        stages, report = [], []
+        stages: list[Stage] = []
+        report: list[MotionReport] = []
         for motion, (q_seed, _), outcome in zip(motions, seeds, outcomes, strict=True):
             if motion.dwell:
                 duration = max(waypoints[motion.end].time, problem.period)
@@ -104,8 +106,8 @@ class OptimisedPlanner:
                 report.append(self._entry(waypoints, motion, "dwell", duration=duration))
                 continue
             solution, entry = outcome
-            report.append(entry)
             if solution is None:
+                report.append(entry)
                 stages.extend(st for st in fallback_plan.stages
                               if motion.start < st.waypoint <= motion.end)
                 continue
@@ -114,14 +116,16 @@ class OptimisedPlanner:
                 set_points = partial(self._set_points, motion, waypoints=waypoints,
                                      period=problem.period, start=elapsed)
                 solution, scale = squeezed(solution, set_points, arm.limits, s.squeeze_shares)
-                entry.update(duration=round(solution.duration, 4), squeeze=round(scale, 4))
+                entry = replace(entry, duration=round(solution.duration, 4),
+                                squeeze=round(scale, 4))
+            report.append(entry)
             stages.append(self._stage(arm, motion, solution, waypoints, problem.period, elapsed))
-        fallbacks = [e for e in report if e["status"] == "fallback"]
+        optimiser = OptimiserReport(
+            margin_m=s.margin, smoothness=s.smoothness, rise_m=(s.min_rise, s.rise),
+            motions=tuple(report), fallbacks=sum(e.status == "fallback" for e in report),
+            stops_turned=tuple(m.to_dict() for m in moved))
         settings = {**problem.settings, "period": problem.period,
-                    "optimiser": {"margin_m": s.margin, "smoothness": s.smoothness,
-                                  "rise_m": [s.min_rise, s.rise], "motions": report,
-                                  "fallbacks": len(fallbacks),
-                                  "stops_turned": [m.to_dict() for m in moved]}}
+                    "optimiser": optimiser.to_dict()}
         return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
 
     # -- pieces -------------------------------------------------------------------------
@@ -236,10 +240,10 @@ class OptimisedPlanner:
         return q, max(total, 0.05)
 
     @staticmethod
-    def _entry(waypoints, motion: Motion, status: str, **fields) -> dict:
-        entry = {"from": waypoints[motion.start].name, "to": waypoints[motion.end].name,
-                 "status": status, **fields}
-        log.info("%s -> %s: %s %s", entry["from"], entry["to"], status,
+    def _entry(waypoints, motion: Motion, status: str, **fields) -> MotionReport:
+        entry = MotionReport(waypoints[motion.start].name, waypoints[motion.end].name, status,
+                             **fields)
+        log.info("%s -> %s: %s %s", entry.start, entry.end, status,
                  ", ".join(f"{k} {v}" for k, v in fields.items()))
         return entry
 

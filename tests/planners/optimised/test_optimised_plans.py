@@ -9,6 +9,7 @@ import pytest
 from tenaci_opt.batch.layouts import SCENE, layout_text
 from tenaci_opt.pipeline import plan_task
 from tenaci_opt.planners import PlanningProblem
+from tenaci_opt.planners.optimised import OptimiserReport
 from tenaci_opt.planners.optimised.planner import OptimisedPlanner
 from tenaci_opt.planners.optimised.solve import OptimiserSettings
 from tenaci_opt.plans.waypoint import Role
@@ -33,15 +34,15 @@ def optimised_2a(planned):
 
 def test_optimised_plan_of_2a_verifies_clean_and_fast(optimised_2a, planned, arm):
     plan = optimised_2a.plan
-    report = plan.settings["optimiser"]
-    assert report["fallbacks"] == 0, report["motions"]
+    report = OptimiserReport.of(plan)
+    assert report.fallbacks == 0, report.motions
     v = plan.verification
     assert v.passed, v.summary
     for name in ("velocity", "acceleration"):  # on the set-points and resampled
         assert v.report.limits.order(name).ratio_dense <= 1 + 1e-9
     assert v.report.limits.jerk.ratio_setpoints <= 1 + 1e-6
-    for motion in report["motions"]:
-        assert motion["min_clearance_m"] >= 0.005 - 1e-9
+    for motion in report.motions:
+        assert motion.min_clearance_m >= 0.005 - 1e-9
     scaled = planned(TASK_2A, "baseline-scaled").plan
     assert plan.duration < 0.6 * scaled.duration
 
@@ -88,8 +89,8 @@ def test_the_plan_s_motions_are_retimed_up_to_their_limits(optimised_2a, arm):
     from tenaci_opt.plans.derivatives import limit_excess
 
     shares = OptimiserSettings().squeeze_shares
-    report = optimised_2a.plan.settings["optimiser"]["motions"]
-    assert all(m["squeeze"] < 1.0 for m in report)
+    report = OptimiserReport.of(optimised_2a.plan).motions
+    assert all(m.squeeze < 1.0 for m in report)
     for stage in optimised_2a.plan.stages:
         assert 1.0 - 1e-3 < limit_excess(stage, arm.limits, shares) <= 1.0
 
@@ -104,8 +105,8 @@ def test_motions_solved_two_at_a_time_give_the_plan_solved_one_at_a_time(optimis
     for one, two in zip(alone.stages, two_at_a_time.stages, strict=True):
         np.testing.assert_array_equal(one.t, two.t)
         np.testing.assert_array_equal(one.q, two.q)
-    counts = [m.get("iterations") for m in alone.settings["optimiser"]["motions"]]
-    assert counts == [m.get("iterations") for m in two_at_a_time.settings["optimiser"]["motions"]]
+    counts = [m.iterations for m in OptimiserReport.of(alone).motions]
+    assert counts == [m.iterations for m in OptimiserReport.of(two_at_a_time).motions]
     for threads in (0, 1.5, True):
         with pytest.raises(InvalidInputError, match="optimiser threads"):
             OptimisedPlanner(replace(OptimiserSettings(), threads=threads))
@@ -140,7 +141,7 @@ def test_the_optimiser_clears_what_the_baseline_drags_through(tmp_path, arm):
     optimised = OptimisedPlanner().plan(PlanningProblem(arm, tuple(waypoints), scene=scene,
                                                         stops_searched=True))
     v = verify_plan(optimised, arm, scene)
-    assert optimised.settings["optimiser"]["fallbacks"] == 0
+    assert OptimiserReport.of(optimised).fallbacks == 0
     assert not contacts(v), contacts(v)
 
 
@@ -150,9 +151,9 @@ def test_a_failed_solve_falls_back_and_says_so(tmp_path, arm):
     scene = task_scene(t)
     impossible = OptimisedPlanner(replace(OptimiserSettings(), margin=0.3))  # 30 cm clearance
     plan = impossible.plan(PlanningProblem(arm, program.waypoints, scene=scene))
-    report = plan.settings["optimiser"]
-    assert report["fallbacks"] == len(report["motions"]) > 0
-    assert all(m["reason"] for m in report["motions"])
+    report = OptimiserReport.of(plan)
+    assert report.fallbacks == len(report.motions) > 0
+    assert all(m.reason for m in report.motions)
     reference = plan_of(arm, program.waypoints, planner="baseline-scaled")
     assert len(plan.stages) == len(reference.stages)
     for a, b in zip(plan.stages, reference.stages, strict=True):
@@ -178,9 +179,9 @@ def test_a_stop_in_contact_is_turned_about_its_tcp(arm):
     problem = PlanningProblem(arm, program.waypoints, planner.default_period,
                               scene=task_scene(t))
     plan = planner.plan(problem)
-    report = plan.settings["optimiser"]
-    assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
-    turned = {t["waypoint"]: t for t in report["stops_turned"]}
+    report = OptimiserReport.of(plan)
+    assert report.fallbacks == 0, [m.reason for m in report.motions]
+    turned = {t["waypoint"]: t for t in report.stops_turned}
     assert turned and all("base" in t["reference_contact"] for t in turned.values())
     for i, (before, after) in enumerate(zip(program.waypoints, plan.waypoints, strict=True)):
         np.testing.assert_allclose(after.pose[:3], before.pose[:3], atol=1e-12)
@@ -199,9 +200,9 @@ def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
     and the optimiser keeps the upper arm and forearm (their own solids, in the NLP) clear
     of the board on the way; the plan verifies clean."""
     result = planned(REPO / "tasks" / "move-with-goal-faces.toml", "optimised")
-    report = result.plan.settings["optimiser"]
-    assert report["fallbacks"] == 0, [m.get("reason") for m in report["motions"]]
-    assert report["stops_turned"] == []
+    report = OptimiserReport.of(result.plan)
+    assert report.fallbacks == 0, [m.reason for m in report.motions]
+    assert report.stops_turned == ()
     assert result.plan.settings["task_planner"]["transfers"]
     v = result.plan.verification
     assert v.passed, v.summary
@@ -257,11 +258,11 @@ def test_a_leg_too_low_for_the_fingers_rises_in_the_next_round(arm, tmp_path, mo
                    and names[key[1]] == "cube 2 rotate grip")
     before, after = legs[leaving][:2]
     assert all(b >= a for a, b in zip(before, after, strict=True)) and after != before
-    report = next(m for m in plan.settings["optimiser"]["motions"]
-                  if m["from"] == "cube 1 rotate place" and m["to"] == "cube 2 rotate grip")
-    assert report["status"] == "optimised" and report["rounds"] == 2
-    assert report["sphere_growth_m"] >= 0.002 and report["min_clearance_m"] >= 0.005 - 1e-6
-    assert plan.settings["optimiser"]["fallbacks"] == 0
+    report = next(m for m in OptimiserReport.of(plan).motions
+                  if m.start == "cube 1 rotate place" and m.end == "cube 2 rotate grip")
+    assert report.status == "optimised" and report.rounds == 2
+    assert report.sphere_growth_m >= 0.002 and report.min_clearance_m >= 0.005 - 1e-6
+    assert OptimiserReport.of(plan).fallbacks == 0
     # the motion itself verifies clean; the reference's grasps put the fingers in the holder
     # walls (a contact the task planner's stops avoid), so the plan as a whole does not
     k = next(i for i, stage in enumerate(plan.stages)
@@ -278,6 +279,6 @@ def test_legs_never_dip_below_their_stop(arm, tmp_path):
     path.write_text(layout_text("stack", [(-0.2, -0.05), (0.175, 0.0), (-0.175, 0.1)],
                                 ["down", "back", "front"], [(-0.1, 0.225)], "dips", SCENE))
     planned = plan_task(path, "optimised", arm)
-    assert planned.plan.settings["optimiser"]["fallbacks"] == 0
+    assert OptimiserReport.of(planned.plan).fallbacks == 0
     assert below_stops(planned.plan, arm) < 1e-6
     assert planned.plan.verification.passed, planned.plan.verification.summary

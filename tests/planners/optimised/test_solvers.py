@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 
 from tenaci_opt.planners import PlanningProblem
+from tenaci_opt.planners.optimised import OptimiserReport
 from tenaci_opt.planners.optimised.motions import split_motions
 from tenaci_opt.planners.optimised.planner import OptimisedPlanner
 from tenaci_opt.planners.optimised.solve import OptimiserSettings
@@ -47,10 +48,10 @@ def test_fatrop_and_ipopt_find_the_same_motions(tmp_path, arm):
     durations = {}
     for solver in ("fatrop", "ipopt"):
         plan, verification = _plan_move(tmp_path, arm, OptimiserSettings(solver=solver))
-        motions = plan.settings["optimiser"]["motions"]
+        motions = OptimiserReport.of(plan).motions
         assert verification.passed, verification.summary
-        assert {m["solver"] for m in motions if m["status"] == "optimised"} == {solver}
-        durations[solver] = np.array([m["duration"] for m in motions])
+        assert {m.solver for m in motions if m.status == "optimised"} == {solver}
+        durations[solver] = np.array([m.duration for m in motions])
     np.testing.assert_allclose(durations["fatrop"], durations["ipopt"], rtol=0.01)
 
 
@@ -63,13 +64,12 @@ def test_a_motion_fatrop_fails_is_solved_by_ipopt(tmp_path, arm, monkeypatch):
         plan, verification = _plan_move(tmp_path, arm, OptimiserSettings())
     finally:
         transcription.build_nlp.cache_clear()
-    report = plan.settings["optimiser"]
-    assert report["fallbacks"] == 0 and verification.passed, verification.summary
-    optimised = [m for m in report["motions"] if m["status"] == "optimised"]
-    assert {m["solver"] for m in optimised} == {"ipopt"}
+    report = OptimiserReport.of(plan)
+    assert report.fallbacks == 0 and verification.passed, verification.summary
+    optimised = [m for m in report.motions if m.status == "optimised"]
+    assert {m.solver for m in optimised} == {"ipopt"}
     # the report counts both solvers' iterations
-    assert all(m["iterations"]["fatrop"] >= 3 and m["iterations"]["ipopt"] > 0
-               for m in optimised)
+    assert all(m.iterations["fatrop"] >= 3 and m.iterations["ipopt"] > 0 for m in optimised)
 
 
 def test_ipopt_goes_on_from_where_fatrop_stopped(arm, monkeypatch):
