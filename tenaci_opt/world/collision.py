@@ -103,19 +103,40 @@ def solids_distance(a: _StaticSolid, b: _StaticSolid, request: fcl.DistanceReque
 
 
 def signed_distance(solid: _MovingSolid, pose: np.ndarray, static: _StaticSolid,
-                    request: fcl.DistanceRequest) -> float:
+                    request: fcl.DistanceRequest, depth: float | None = None) -> float:
     """The distance of a moving solid at world `pose` to a static one (negative: how deep
-    they overlap). Two boxes in contact get the depth of their separating axes."""
-    if solid.is_box and static.box is not None and static.half is not None:
+    they overlap). Two boxes in contact get the depth of their separating axes (`depth`,
+    when the caller has measured it already: `box_depths`)."""
+    if depth is None and solid.is_box and static.box is not None and static.half is not None:
         depth = float(penetration(pose[:3, 3], pose[:3, :3], solid.half, static.box[:3, 3],
                                   static.box[:3, :3], static.half))
-        if depth >= -TOUCHING:
-            return -depth
+    if depth is not None and depth >= -TOUCHING:
+        return -depth
     solid.fcl_object.setTransform(fcl_transform(pose))
     d = fcl.distance(solid.fcl_object, static.fcl_object, request, fcl.DistanceResult())
     if d < 0 and not solid.signed:
         return MESH_CONTACT
     return float(d)
+
+
+def box_depths(solids: list[_MovingSolid], poses: list[np.ndarray],
+               statics: list[_StaticSolid], items) -> list[float | None]:
+    """`penetration` of each (sample, solid index, static index) in `items` that pairs two
+    boxes, in one call for all of them; None for the other pairs."""
+    depths: list[float | None] = [None] * len(items)
+    boxes = [n for n, (_, s, st) in enumerate(items)
+             if solids[s].is_box and statics[st].box is not None]
+    if not boxes:
+        return depths
+    moving = np.array([poses[items[n][1]][items[n][0]] for n in boxes])
+    fixed = np.array([statics[items[n][2]].box for n in boxes])
+    found = penetration(moving[:, :3, 3], moving[:, :3, :3],
+                        np.array([solids[items[n][1]].half for n in boxes]),
+                        fixed[:, :3, 3], fixed[:, :3, :3],
+                        np.array([statics[items[n][2]].half for n in boxes]))
+    for n, depth in zip(boxes, found.tolist(), strict=True):
+        depths[n] = depth
+    return depths
 
 
 def robot_solids(meshes: dict | None = None) -> list[_MovingSolid]:
@@ -237,12 +258,15 @@ class CollisionWorld:
             checks.extend(zip(bound[samples, statics], samples, [s_index] * samples.size, statics,
                               may_touch[statics], strict=True))
         checks.sort(key=lambda item: item[0])
+        depths = box_depths(solids, poses, self.statics,
+                            [(k, s_index, st_index) for _, k, s_index, st_index, _ in checks])
         contacts = []
-        for bound, k, s_index, st_index, touch in checks:
+        for (bound, k, s_index, st_index, touch), depth in zip(checks, depths, strict=True):
             if not touch and bound >= best[k] and bound >= contact_below:
                 continue  # can neither beat this sample's best nor be a contact
             solid, static = solids[s_index], self.statics[st_index]
-            d = signed_distance(solid, poses[s_index][k], static, self._distance_request)
+            d = signed_distance(solid, poses[s_index][k], static, self._distance_request,
+                                depth)
             if touch:
                 if d < -CONTACT_TOLERANCE:
                     contacts.append((int(k), solid.body, static.owner, d))
@@ -255,9 +279,11 @@ class CollisionWorld:
 
     def _pair_distances(self, solids, poses, items) -> np.ndarray:
         """The distance for each (point index, solid index, static index) in items."""
+        depths = box_depths(solids, poses, self.statics, items)
         return np.array([signed_distance(solids[s_index], poses[s_index][i],
-                                         self.statics[st_index], self._distance_request)
-                         for i, s_index, st_index in items]).reshape(len(items))
+                                         self.statics[st_index], self._distance_request, depth)
+                         for (i, s_index, st_index), depth in zip(items, depths, strict=True)]
+                        ).reshape(len(items))
 
     def swept_contacts(self, q, opening, attachment: Attachment | None = None,
                        allowed: frozenset = frozenset(),
