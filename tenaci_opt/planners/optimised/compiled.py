@@ -31,6 +31,23 @@ import casadi as ca
 
 FLAGS = ["-O1"]
 _WORKING_DIRECTORY = threading.RLock()
+_expanding = True  # see `expands`: one process's choice
+
+
+def expands() -> bool:
+    """Whether an NLP of uncompiled functions is expanded into one graph. Expanded, it
+    evaluates faster and builds more slowly, which pays when a process solves many motions;
+    `interpret_only` turns it off for a process that plans once."""
+    return compiler() is None and _expanding
+
+
+def interpret_only() -> None:
+    """This process compiles nothing and expands nothing: CasADi interprets the knot
+    functions as they are (the quickest for one plan in a new process, docs/optimiser.md)."""
+    global _expanding
+    os.environ["TENACI_OPT_COMPILE"] = "0"
+    compiler.cache_clear()
+    _expanding = False
 
 
 def cache_dir() -> Path:

@@ -48,12 +48,12 @@ def is_warm() -> bool:
 
 
 def solve_uncompiled_until_warm() -> bool:
-    """Turn compiling off for this process if nothing has been compiled for this code yet and
-    the user has not chosen; True if it did. Must run before the first function is built."""
+    """Turn compiling (and expanding) off for this process if nothing has been compiled for
+    this code yet and the user has not chosen; True if it did. Must run before the first
+    function is built."""
     if OFF in os.environ or compiled.compiler() is None or is_warm():
         return False
-    os.environ[OFF] = "0"
-    compiled.compiler.cache_clear()
+    compiled.interpret_only()
     return True
 
 

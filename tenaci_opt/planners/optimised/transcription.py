@@ -222,9 +222,9 @@ def _build_nlp(arm: Arm, structure: Structure, solver: Solver) -> MotionNLP:
     own: dict[str, Any] = dict(FATROP_OPTIONS if solver == "fatrop" else IPOPT_OPTIONS)
     if solver == "ipopt" and any(kind == "segment" for kind, _ in structure.phases):
         own["max_iter"] = STROKE_MAX_ITERATIONS
-    # without compiled functions, one expanded graph evaluates 2.5x as fast as the calls to
-    # interpreted ones (and builds 10x as slowly)
-    options: dict[str, Any] = {**SOLVER_OPTIONS, "expand": compiled.compiler() is None,
+    # without compiled functions, an expanded graph evaluates faster than calls to the
+    # interpreted ones, and builds more slowly (`compiled.expands`)
+    options: dict[str, Any] = {**SOLVER_OPTIONS, "expand": compiled.expands(),
                                solver: own}
     if solver == "fatrop":
         options |= {"structure_detection": "auto",
