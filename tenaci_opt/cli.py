@@ -39,61 +39,9 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def _clearance_text(closest) -> str:
-    if closest.clearance_m is None:
-        return "n/a"
-    where = (f" ({closest.body} to {closest.object}, stage {closest.stage})"
-             if closest.body else " or more")
-    return f"{closest.clearance_m * 1000:.1f} mm{where}"
-
-
-def _summary(plan, label: str) -> str:
-    v = plan.verification
-    report = v.report
-    lines = [f"{label}: planner {plan.planner}, {len(plan.stages)} stages, "
-             f"motion time {plan.duration:.2f} s"]
-    actions = [s.gripper_action for s in plan.stages if s.gripper_action is not None]
-    if actions:
-        lines.append(f"whole task: {plan.whole_time:.2f} s (the arm's motions "
-                     f"{plan.duration:.2f} s, holds for {len(actions)} gripper actions "
-                     f"{plan.gripper_time:.2f} s, of which the gripper moves "
-                     f"{sum(a.gripper_s for a in actions):.2f} s)")
-    if report is not None:
-        worst, clearance = report.worst_limit, report.clearance
-        lines.append(f"worst limit ratio: {worst.ratio:.2f} ({worst.name})")
-        lines.append(f"minimum clearance: {_clearance_text(clearance.min_clearance)}")
-        lines.append(f"in transit (margin {clearance.margin_m * 1000:.1f} mm): "
-                     f"{_clearance_text(clearance.min_clearance_in_transit)}")
-    searched = plan.settings.get("task_planner")
-    if searched:
-        rows = searched["transfers"]
-        kept = sum(row["reference"].startswith("taken") for row in rows)
-        free = sum(row["action"] == "rotate at a free site" for row in rows)
-        lines.append(f"task planner: {len(rows)} transfers (cubes in the order "
-                     f"{', '.join(searched['order'])}) in {searched['planning_s']:.2f} s; "
-                     f"{free} rotated at a free site; the reference's stops kept for {kept}")
-    if "optimiser" in plan.settings:
-        from .planners.optimised.report import OptimiserReport
-
-        optimiser = OptimiserReport.of(plan)
-        assert optimiser is not None
-        motions = optimiser.motions
-        done = sum(m.status == "optimised" for m in motions)
-        lines.append(f"optimised motions: {done} of {len(motions)}; fallbacks to "
-                     f"baseline-scaled: {optimiser.fallbacks}")
-        for m in motions:
-            if m.status == "fallback":
-                lines.append(f"  fallback {m.start} -> {m.end}: {m.reason}")
-        for turned in optimiser.stops_turned:
-            lines.append(f"  stop {turned['stop']!r} turned by {turned['pitch_change_rad']:+.2f} "
-                         f"rad about its TCP (the task's pose touched "
-                         f"{turned['reference_contact']})")
-    lines.append(f"verdict: {'PASSED' if v.passed else 'FAILED'} ({v.summary})")
-    return "\n".join(lines)
-
-
 def cmd_plan(args) -> int:
     from .pipeline import plan_task
+    from .planners.summary import plan_summary
     from .plans.plan_file import save_plan
 
     arm = _load_arm(args.robot)
@@ -119,7 +67,7 @@ def cmd_plan(args) -> int:
                   "which are compiled for the next run once this one is done")
     planned = plan_task(args.task, planner, arm, period=args.period, margin=args.margin)
     path = save_plan(planned.plan, args.out)
-    print(_summary(planned.plan, str(args.task)))
+    print(plan_summary(planned.plan, str(args.task)))
     print(f"wrote {path}")
     if first_run and warm.start_warm_up(args.task, args.robot) is not None:
         print(f"compiling in the background (log: {warm.warm_up_log()})")
@@ -130,6 +78,7 @@ def cmd_verify(args) -> int:
     from dataclasses import replace
 
     from .pipeline import task_of_plan
+    from .planners.summary import plan_summary
     from .plans.plan_file import load_plan, save_plan
     from .verify import verify_plan
 
@@ -145,7 +94,7 @@ def cmd_verify(args) -> int:
         meshes = load_robotis_meshes(args.meshes)
     plan = replace(plan, verification=verify_plan(plan, arm, scene, margin=margin,
                                                   robot_meshes=meshes, task=task))
-    print(_summary(plan, str(path)))
+    print(plan_summary(plan, str(path)))
     if args.write:
         save_plan(plan, path)
         print(f"updated the verification in {path}")

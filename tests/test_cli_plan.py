@@ -185,9 +185,9 @@ def test_a_task_nothing_can_do_is_refused_and_nothing_is_written(tmp_path, capsy
 
 
 def test_the_summary_says_what_the_task_planner_chose(planned):
-    from tenaci_opt.cli import _summary
+    from tenaci_opt.planners import plan_summary
 
-    text = _summary(planned(REPO / "tasks" / "2a-video.toml", "optimised").plan, "2a")
+    text = plan_summary(planned(REPO / "tasks" / "2a-video.toml", "optimised").plan, "2a")
     assert "task planner: 3 transfers (cubes in the order cube 1, cube 2, cube 3)" in text
     assert "the reference's stops kept for" in text
 
