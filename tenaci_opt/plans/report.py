@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typing
 from dataclasses import fields, is_dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 
 def plain(value: Any) -> Any:
@@ -31,7 +31,7 @@ class Report:
                 if not (f.name in self.OMITTED_WHEN_NONE and getattr(self, f.name) is None)}
 
     @classmethod
-    def from_dict(cls, data: dict) -> Any:
+    def from_dict(cls, data: dict) -> Self:
         if not isinstance(data, dict):
             raise ValueError(f"{cls.__name__}: expected a table, got {data!r}")
         hints = _hints(cls)
