@@ -5,7 +5,7 @@ Link frames (ROBOTIS URDF convention: x along the link, y the joint axis pointin
 at q = 0): link2 at joint 1 (17 mm above the board), link3 at joint 2, link4 at joint 3, link5
 at joint 4, and the fingers at (0.0817, +-(0.021 + opening), 0) in link5. The boxes follow the
 outline of the ROBOTIS meshes (dimensions in mm in each link frame, read off docs/robot.md's table
-and the mesh sections); `tests/test_robot_geometry.py` checks that they cover the official
+and the mesh sections); `tests/robot/test_robot_geometry.py` checks that they cover the official
 meshes where those are available.
 """
 

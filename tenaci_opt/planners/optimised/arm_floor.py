@@ -1,5 +1,5 @@
 """The upper arm and forearm against the board, exactly: the lowest point of each of their
-solids (the verification's own boxes and cylinders, `robot_geometry.LINK_SOLIDS`).
+solids (the verification's own boxes and cylinders, `collision_bodies.LINK_SOLIDS`).
 
 A far, low reach brings the joint-3 servo block of link3 down to the board, and the gripper's
 spheres know nothing of it; a box's or a cylinder's height above a plane has a closed form, so

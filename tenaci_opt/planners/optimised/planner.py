@@ -185,7 +185,7 @@ class OptimisedPlanner:
 
     def _clear_stops(self, problem: PlanningProblem) -> tuple[list, list[MovedStop]]:
         """The waypoints with each grasp or release of a cube that is in contact turned about
-        its TCP until clear (see `optimise.stops`); a turned grasp holds the cube differently
+        its TCP until clear (see `stops`); a turned grasp holds the cube differently
         at its release, so the check runs again (a bounded number of times)."""
         s, arm = self.settings, problem.arm
         waypoints = list(problem.waypoints)

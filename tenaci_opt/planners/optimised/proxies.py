@@ -1,8 +1,9 @@
 """Differentiable collision proxies: spheres on the gripper and a carried object (in the
 link5 frame), oriented boxes for the scene, and the floor plane.
 
-The spheres approximate the verification's geometry (`robot_geometry` boxes); what they miss,
-the FCL check after the solve finds, and the planner grows the spheres and solves again.
+The spheres approximate the verification's geometry (the boxes of `robot.collision_bodies`);
+what they miss, the FCL check after the solve finds, and the planner grows the spheres and
+solves again.
 """
 
 from __future__ import annotations
