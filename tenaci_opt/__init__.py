@@ -4,9 +4,8 @@ The names a user needs, from their stages' modules. All but the arm and the erro
 on first use, so that `import tenaci_opt` (and every command line start) stays quick.
 """
 
-from importlib import import_module
-
 from .core.errors import TenaciError
+from .core.lazy_exports import lazy_exports
 from .robot.arm import HOME_POSE, Arm
 
 _LAZY = {
@@ -22,15 +21,4 @@ _LAZY = {
 }
 
 __all__ = ["Arm", "HOME_POSE", "TenaciError", *_LAZY]
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'tenaci_opt' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)

@@ -66,6 +66,33 @@ def test_all_names_exist():
             assert hasattr(module, exported), f"{name}.{exported}"
 
 
+def test_a_name_loaded_on_first_use_is_never_shadowed_by_its_module():
+    """Every module imported first, as a program may: each exported name is still the
+    package's own, not a submodule bound over a name loaded on first use."""
+    code = ("import importlib, pkgutil, types, tenaci_opt\n"
+            "names = [m.name for m in pkgutil.walk_packages(tenaci_opt.__path__, 'tenaci_opt.')]\n"
+            "for name in names: importlib.import_module(name)\n"
+            "for name in ['tenaci_opt', *names]:\n"
+            "    module = importlib.import_module(name)\n"
+            "    for exported in getattr(module, '__all__', ()):\n"
+            "        if isinstance(getattr(module, exported), types.ModuleType):\n"
+            "            print(f'{name}.{exported}')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == []
+
+
+def test_the_command_line_starts_without_the_numeric_libraries():
+    code = ("import sys, tenaci_opt.cli\n"
+            "sys.argv = ['tenaci-opt', '--help']\n"
+            "try:\n    tenaci_opt.cli.main()\nexcept SystemExit:\n    pass\n"
+            "print('loaded:', *[m for m in ('scipy', 'casadi', 'matplotlib', 'trimesh', "
+            "'ruckig') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert [line for line in out if line.startswith("loaded:")] == ["loaded:"]
+
+
 def test_every_package_says_what_it_exports():
     packages = [m for m in all_modules() if _is_package(m)]
     assert len(packages) >= 15
