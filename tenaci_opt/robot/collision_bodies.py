@@ -66,11 +66,24 @@ LINK_SOLIDS: dict[str, tuple[Primitive, ...]] = {
 }
 
 # The left finger in its own frame (the right one is its mirror image in y): the slider on
-# the rail, then the finger towards the tip.
+# the rail, the root where the finger narrows onto the pad, then three boxes as the finger
+# tapers to its tip (each slab's extent on the mesh, rounded out to 0.1 mm). The pad's face
+# is y = 0.
 LEFT_FINGER_BOXES: tuple[Primitive, ...] = (
-    _box((-23.1, -12.1, -29.0), (10.0, 27.6, 29.0)),
-    _box((10.0, -3.1, -17.5), (65.0, 20.4, 17.5)),
+    _box((-23.1, -12.2, -29.0), (10.0, 27.6, 29.0)),
+    _box((10.0, -6.0, -17.5), (26.0, 23.3, 17.5)),
+    _box((26.0, 0.0, -16.5), (45.0, 17.8, 16.5)),
+    _box((45.0, 0.0, -14.3), (60.0, 11.3, 14.3)),
+    _box((60.0, 0.0, -12.6), (65.0, 8.6, 12.6)),
 )
+FINGER_SLIDER = 1  # LEFT_FINGER_BOXES[:1] ride on the rail; the rest reach towards the tip
+
+# The rubber pad on each finger's inner face (finger frame, from the mesh): the only part of
+# the finger that meets a flat face held between the two. Around it the finger stands 0.6 to
+# 3 mm back.
+PAD_X = (0.0262, 0.0632)  # m
+PAD_HALF_HEIGHT = 0.0075  # m, along link5 z
+PAD_FACE_Y = 0.0  # m: the pad's face towards the other finger
 
 
 def _mirror_y(box: Primitive) -> Primitive:
@@ -120,9 +133,7 @@ def opening_touching(half_width: float) -> float:
     """The gripper opening (m per finger) at which the finger pads meet the faces of an object
     `half_width` either side of the fingers' middle: closing further, the fingers stop there
     and only squeeze."""
-    pad = LEFT_FINGER_BOXES[1]
-    inner_face = pad.pose[1, 3] - pad.half_extents[1]  # the pad's face towards the other one
-    return half_width - FINGER_Y - float(inner_face)
+    return half_width - FINGER_Y - PAD_FACE_Y
 
 
 def body_primitives() -> dict[str, tuple[Primitive, ...]]:

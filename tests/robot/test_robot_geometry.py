@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from tenaci_opt.robot.arm import Arm
 from tenaci_opt.robot.collision_bodies import body_frames, body_primitives
 from tenaci_opt.robot.meshes import load_robotis_meshes
 
@@ -35,6 +36,54 @@ def test_fingers_open_symmetrically(arm):
     frames = body_frames(arm, np.zeros((2, 4)), np.array([0.0, 0.01])).frames
     gap = frames["finger_left"][:, :3, 3] - frames["finger_right"][:, :3, 3]
     np.testing.assert_allclose(np.linalg.norm(gap, axis=1), [0.042, 0.062])
+
+
+@needs_meshes
+def test_the_finger_boxes_hold_every_point_of_the_mesh_and_the_pad_is_its_innermost_face():
+    """Each finger box is its slab's extent on the mesh: every vertex and every point of the
+    mesh's sections inside. Over the pad's strip the mesh's inner face is the pad's plane;
+    around it, the finger stands back from that plane."""
+    from tenaci_opt.robot.collision_bodies import (
+        LEFT_FINGER_BOXES,
+        PAD_FACE_Y,
+        PAD_HALF_HEIGHT,
+        PAD_X,
+    )
+
+    mesh = load_robotis_meshes(MESHES)["finger_left"]
+    points = [mesh.vertices]
+    for x in np.linspace(mesh.bounds[0, 0] + 1e-5, mesh.bounds[1, 0] - 1e-5, 200):
+        section = mesh.section(plane_origin=[x, 0.0, 0.0], plane_normal=[1.0, 0.0, 0.0])
+        if section is not None:
+            points.append(np.vstack(section.discrete))
+    assert inside_any(np.vstack(points), LEFT_FINGER_BOXES).all()
+    pad = mesh.vertices[np.abs(mesh.vertices[:, 1] - PAD_FACE_Y) < 1e-5]
+    np.testing.assert_allclose([pad[:, 0].min(), pad[:, 0].max()], PAD_X, atol=1e-6)
+    np.testing.assert_allclose(np.abs(pad[:, 2]).max(), PAD_HALF_HEIGHT, atol=1e-6)
+    beside = mesh.vertices[(mesh.vertices[:, 0] > PAD_X[0]) & (mesh.vertices[:, 0] < PAD_X[1])]
+    assert beside[:, 1].min() >= PAD_FACE_Y - 1e-6
+
+
+def test_the_pads_meet_an_object_where_the_jaw_gap_is_its_width():
+    """The collision boxes' inner faces, the gripper's jaw gap and the grip's contact
+    opening agree: closing on a 25 mm cube, the pads touch it at the opening whose jaw gap
+    is 25 mm, and the boxes then just touch its faces."""
+    from tenaci_opt.robot.collision_bodies import (
+        LEFT_FINGER_BOXES,
+        RIGHT_FINGER_BOXES,
+        opening_touching,
+    )
+    from tenaci_opt.robot.gripper import Gripper
+
+    opening = opening_touching(0.0125)
+    assert Gripper.jaw_gap(opening) == pytest.approx(0.025, abs=1e-12)
+    frames = body_frames(Arm.default(), np.zeros(4), opening).frames
+    link5 = np.linalg.inv(frames["link5"])
+    for finger, boxes, side in (("finger_left", LEFT_FINGER_BOXES, 1.0),
+                                ("finger_right", RIGHT_FINGER_BOXES, -1.0)):
+        inner = min(side * (link5 @ frames[finger] @ box.pose)[1, 3] - box.half_extents[1]
+                    for box in boxes[2:])  # beyond the root, over the pad
+        assert inner == pytest.approx(0.0125, abs=1e-9)
 
 
 def test_link5_frame_puts_the_tcp_where_fk_does(arm):
