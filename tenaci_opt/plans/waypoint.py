@@ -30,7 +30,8 @@ class Waypoint:
 
     gripper: finger opening (m, see `tenaci_opt.robot.gripper`) to command once this waypoint is
     reached. group_to_previous / time: the reference's fields: grouped waypoints form one
-    spline; `time` (s) is the duration of the trajectory that ends here.
+    spline; `time` (s) is the duration of the trajectory that ends here. tight: a stop with
+    little room about it, whose legs an optimiser keeps straight up, the gripper not turning.
     """
 
     x: float
@@ -42,6 +43,7 @@ class Waypoint:
     group_to_previous: bool = False
     time: float = 0.0
     name: str = ""
+    tight: bool = False
 
     def __post_init__(self):
         for key in ("x", "y", "z", "pitch", "gripper", "time"):
@@ -65,6 +67,10 @@ class Waypoint:
                 f"waypoint {self.name!r}: unknown role {self.role!r}; allowed: {allowed}"
             ) from None
         object.__setattr__(self, "group_to_previous", bool(self.group_to_previous))
+        if not isinstance(self.tight, bool | np.bool_):
+            raise InvalidInputError(
+                f"waypoint {self.name!r}: tight must be true or false, got {self.tight!r}")
+        object.__setattr__(self, "tight", bool(self.tight))
 
     @classmethod
     def at(cls, pose, gripper: float, **fields) -> Waypoint:
@@ -92,4 +98,5 @@ class Waypoint:
             "time": self.time,
             "name": self.name,
             "role": self.role.value,
+            **({"tight": True} if self.tight else {}),
         }

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from tenaci_opt.core.errors import PlanFileError
+from tenaci_opt.core.errors import InvalidInputError, PlanFileError
 from tenaci_opt.plans.plan import Plan, Stage, Verification
 from tenaci_opt.plans.plan_file import PLAN_SCHEMA, load_plan, save_plan
 from tenaci_opt.plans.waypoint import Role, Waypoint
@@ -17,6 +17,7 @@ def plan():
     waypoints = (
         Waypoint(0.0, 0.274, 0.2048, 0.0, gripper=0.007, name="start"),
         Waypoint(0.1, 0.15, 0.07, -1.5, gripper=0.007, time=0.3, name="above", role=Role.VIA),
+        Waypoint(0.1, 0.15, 0.04, -1.5, gripper=0.007, time=0.3, name="grip", tight=True),
     )
     stage = Stage(
         t=[0.0, 0.05, 0.1], q=np.arange(12.0).reshape(3, 4) / 10, gripper=0.007, name="above"
@@ -60,6 +61,8 @@ def test_json_follows_the_documented_contract(tmp_path, plan):
         "role",
     }
     assert data["waypoints"][1]["role"] == "via"
+    # "tight" is written only where it is true
+    assert "tight" not in data["waypoints"][0] and data["waypoints"][2]["tight"] is True
     stage = data["stages"][0]
     assert stage["t"] == [0.0, 0.05, 0.1] and len(stage["q"][0]) == 4 and "gripper" in stage
     assert data["verification"] == {"passed": False, "summary": "not verified"}
@@ -103,6 +106,11 @@ def test_damaged_stage_names_the_field(tmp_path, plan):
     path.write_text(json.dumps(data))
     with pytest.raises(PlanFileError, match="stages\\[0\\]: invalid"):
         load_plan(path)
+
+
+def test_a_waypoint_s_tight_must_be_true_or_false():
+    with pytest.raises(InvalidInputError, match="tight must be true or false, got 'yes'"):
+        Waypoint(0.1, 0.15, 0.04, -1.5, gripper=0.007, name="grip", tight="yes")
 
 
 def test_stage_validation():

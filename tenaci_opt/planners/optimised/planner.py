@@ -51,6 +51,7 @@ from .solve import (
     kept_bounds,
     paced,
     solve_motion,
+    straight_legs,
 )
 from .squeeze import squeezed
 from .stops import TOUCHING, MovedStop, clear_stop, stops_in_contact
@@ -250,6 +251,8 @@ class OptimisedPlanner:
     def _optimise(self, arm, problem, motion: Motion, q_seed, total, ctx):
         waypoints = problem.waypoints
         s = for_stroke(self.settings, waypoints[motion.end].name)
+        if waypoints[motion.start].tight or waypoints[motion.end].tight:
+            s = straight_legs(s)
         spheres = gripper_spheres(ctx.opening, ctx.attachment)
 
         def sphere_points(q):  # (knots, spheres, 3) world centres along a joint path

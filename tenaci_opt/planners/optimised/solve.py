@@ -116,6 +116,12 @@ def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
     return settings if pace is None else replace(settings, drawing_pace=pace)
 
 
+def straight_legs(settings: OptimiserSettings) -> OptimiserSettings:
+    """The settings for a motion to or from a tight stop: its legs neither lean nor turn, so
+    the gripper and a carried cube keep to what the task planner checked."""
+    return replace(settings, leg_lean=0.0, vertical_pitch_at_stop=0.0, vertical_pitch_per_m=0.0)
+
+
 def kept_bounds(limits: JointLimits, settings: OptimiserSettings):
     """(velocity, acceleration, jerk) per joint, each within its headroom: what the NLP keeps."""
     return (np.array(limits.velocity) * settings.velocity_headroom,
