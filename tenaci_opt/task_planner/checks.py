@@ -30,6 +30,7 @@ from .contacts import (
     checked_pairs,
     contacts_at,
     finger_pairs,
+    finger_solids,
     floor_checked,
     object_miss,
     solid_count,
@@ -53,6 +54,7 @@ class Checked:
     tried: int
     reference_miss: Miss | None = None  # what the reference's own stops touch
     roomy: bool = False  # the clear ones keep `ROOMY` from everything they may not touch
+    exact: bool = True  # False: `nearest` is a prescreen's miss, a bound of the true nearest
 
 
 def _cube_lifted(cube: SceneObject, height: float) -> SceneObject:
@@ -167,6 +169,27 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
             for k in range(n)]
 
 
+def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
+    """Per candidate (legs (n, heights, 4)): the fingers at the stop against the cube and what
+    it stands in or on, the pairs that rule out most candidates, measured for all of them at
+    once. A miss there is a miss of `check`'s first phase, so only the others need `check`."""
+    n = legs.shape[0]
+    phase = checks.phases[0]
+    held = {obj for _, obj in phase.allowed}
+    mask = (checks.pairs[0] & finger_solids()[:, None]
+            & np.array([owner in held for owner in checks.world.owners])[None, :])
+    if not n or not mask.any():
+        return [None] * n
+    poses = arm_poses(checks.world, legs[:, 0], phase.opening)
+    found = contacts_at(checks.world, poses, np.broadcast_to(mask, (n, *mask.shape)),
+                        np.zeros(poses.shape[:2], dtype=bool), 0.0)
+    worst: dict[int, Miss] = {}
+    for k, body, obj, distance in found:
+        if distance < -CONTACT_TOLERANCE and (k not in worst or distance < worst[k].distance):
+            worst[k] = Miss(body, obj, distance, -CONTACT_TOLERANCE, phase.where)
+    return [worst.get(k) for k in range(n)]
+
+
 def _folded(legs: np.ndarray) -> dict[int, Miss]:
     """The candidates whose legs (n, heights, 4) fold the elbow past where the forearm meets
     the shoulder bracket; the distance is the wrist end's arc past it (the forearm's length
@@ -184,6 +207,7 @@ class Grasps:
     Keys: (cube, the world's objects before the grasp), and the grip table."""
 
     verdicts: dict[tuple, dict[int, Verdict]] = field(default_factory=dict)  # by grip row
+    screens: dict[tuple, dict[int, Miss | None]] = field(default_factory=dict)  # prescreen's
     lifts: dict[tuple, Miss | None] = field(default_factory=dict)  # the cube's own lift
     checks: dict[tuple, EndChecks] = field(default_factory=dict)
 
@@ -195,6 +219,9 @@ class Grasps:
 
     def verdicts_of(self, transfer: Transfer, table) -> dict[int, Verdict]:
         return self.verdicts.setdefault((transfer.pick, tuple(transfer.before), table), {})
+
+    def screens_of(self, transfer: Transfer, table) -> dict[int, Miss | None]:
+        return self.screens.setdefault((transfer.pick, tuple(transfer.before), table), {})
 
     def lift_miss(self, transfer: Transfer) -> Miss | None:
         key = (transfer.pick, tuple(transfer.before))
@@ -245,11 +272,12 @@ def cube_path_miss(transfer: Transfer, grasps: Grasps) -> Miss | None:
 
 def clear_candidates(arm: Arm, transfer: Transfer,
                      extra: Sequence[tuple[Candidate, np.ndarray, np.ndarray]] = (),
-                     grasps: Grasps | None = None) -> Checked:
+                     grasps: Grasps | None = None, screen: bool = True) -> Checked:
     """The fastest clear candidates (at most ENOUGH, plus any clear `extra` ones), checked a
     batch at a time in order of their bound, those with room where there are any; the
     nearest miss when none is clear. `grasps` keeps what is learnt of the grasp between
-    calls."""
+    calls. With `screen`, the candidates `prescreen` rules out are not checked in full: their
+    misses are bounds, and the search about the nearest misses starts from them too."""
     grasps = Grasps() if grasps is None else grasps
     pool = enumerate_candidates(arm, transfer)
     if not len(pool) and not extra:
@@ -277,7 +305,28 @@ def clear_candidates(arm: Arm, transfer: Transfer,
 
     pick_checks, place_checks = grasps.checks_of(arm, transfer), phases(arm, transfer, "place")
 
-    def check_rows(pool: Pool, rows: range, first=()):
+    def screened(pool: Pool) -> tuple[np.ndarray, list[Miss]]:
+        """The pool's candidates (indices, in its order) that pass `prescreen` at both ends,
+        and the prescreen's misses of the others (each a bound of its own)."""
+        if not screen:
+            return np.arange(len(pool)), []
+        known = grasps.screens_of(transfer, pool.table)
+        fresh = [i for i in range(len(pool)) if int(pool.rows[i]) not in known]
+        known.update({int(pool.rows[i]): miss for i, miss in zip(
+            fresh, prescreen(pick_checks, pool.legs_pick[fresh]), strict=True)})
+        misses = {i: miss for i in range(len(pool))
+                  if (miss := known[int(pool.rows[i])]) is not None}
+        alive = [i for i in range(len(pool)) if i not in misses]
+        misses.update({i: miss for i, miss in zip(
+            alive, prescreen(place_checks, pool.legs_place[alive]), strict=True)
+            if miss is not None})
+        # near enough to search about, as a full check's near misses are
+        near_misses.extend((miss.shortfall, pool.candidate(i)) for i, miss in misses.items()
+                           if miss.shortfall < REFINE)
+        return (np.array([i for i in range(len(pool)) if i not in misses], dtype=int),
+                list(misses.values()))
+
+    def check_rows(pool: Pool, rows, first=()):
         """`first` (candidates outside the pool, with their legs), then the pool's `rows`."""
         candidates = [e[0] for e in first] + [pool.candidate(i) for i in rows]
         legs_pick = np.concatenate([[e[1] for e in first], pool.legs_pick[rows]]
@@ -291,19 +340,28 @@ def clear_candidates(arm: Arm, transfer: Transfer,
             record(candidate, verdict)
         return len(candidates)
 
+    survivors, out = screened(pool)
+    tried += len(out)
     start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
     while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
-        rows = range(start, min(start + size, len(pool)))
-        start, size = rows.stop, 2 * size  # a pool that keeps failing: larger calls
+        # the batches span the whole pool, as if none were screened out: the same ones clear
+        rows = survivors[(survivors >= start) & (survivors < start + size)]
+        start, size = start + size, 2 * size  # a pool that keeps failing: larger calls
         tried += check_rows(pool, rows, first)
         first = []
     if not roomy and not tight and near_misses:
         near_misses.sort(key=lambda item: item[0])
         refined = enumerate_candidates(arm, transfer, around([c for _, c in near_misses]))
         if len(refined):
-            tried += check_rows(refined, range(len(refined)))
+            kept, refined_out = screened(refined)
+            tried += len(refined_out) + check_rows(refined, kept)
+            out += refined_out
+    bound = min(out, key=lambda m: m.shortfall, default=None)
+    exact = bound is None or (nearest is not None and nearest.shortfall <= bound.shortfall)
+    if not exact:
+        nearest = bound
     clear = [replace(c, seconds=rest_to_rest(arm.limits, c.q_pick, c.q_place))
              for c in (roomy or tight)[:ENOUGH + 1]]
     clear.sort(key=lambda c: c.rank)
     return Checked(tuple(clear), None if clear else nearest, tried, reference_miss,
-                   bool(roomy))
+                   bool(roomy), exact or bool(clear))

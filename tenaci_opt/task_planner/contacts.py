@@ -236,6 +236,11 @@ def checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
                      for solid in _ROBOT]).reshape(len(_ROBOT), len(owners))
 
 
+def finger_solids() -> np.ndarray:
+    """(solids,) bool: the arm's solids that are the fingers'."""
+    return np.array([solid.body in GRIPPER_BODIES for solid in _ROBOT])
+
+
 def floor_checked(allowed: frozenset) -> np.ndarray:
     """(solids,) bool: the arm's solids whose contact with the board is not allowed."""
     return np.array([(solid.body, "floor") not in allowed for solid in _ROBOT])

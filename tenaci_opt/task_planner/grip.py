@@ -16,24 +16,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot.collision_bodies import FINGER_X, LEFT_FINGER_BOXES, tcp_from_link5
+from ..robot.collision_bodies import (
+    FINGER_SLIDER,
+    FINGER_X,
+    LEFT_FINGER_BOXES,
+    PAD_HALF_HEIGHT,
+    PAD_X,
+    tcp_from_link5,
+)
 from ..world.replay import GRASP_REACH
 from ..world.scene import CUBE_SIZE
 
-# The finger pad in the TCP frame (m): along the gripper (tip at +x) and across it (link5 z).
-_pad = LEFT_FINGER_BOXES[1]
-_pad_lo = _pad.pose[:3, 3] - _pad.half_extents
-_pad_hi = _pad.pose[:3, 3] + _pad.half_extents
-PAD_ALONG = (FINGER_X + _pad_lo[0] - tcp_from_link5()[0, 3], FINGER_X + _pad_hi[0]
-             - tcp_from_link5()[0, 3])
-PAD_UP = (float(_pad_lo[2]), float(_pad_hi[2]))
-# The finger's corners in the TCP frame's (along, up) plane: none may reach below the cube.
+# The rubber pad in the TCP frame (m): along the gripper (tip at +x) and across it (link5 z).
+PAD_ALONG = tuple(FINGER_X + x - tcp_from_link5()[0, 3] for x in PAD_X)
+PAD_UP = (-PAD_HALF_HEIGHT, PAD_HALF_HEIGHT)
+# The corners of the finger's boxes beyond the slider, in the TCP frame's (along, up) plane:
+# none may reach below the cube.
 _FINGER_CORNERS = np.array([(FINGER_X + x - tcp_from_link5()[0, 3], z)
-                            for x in (_pad_lo[0], _pad_hi[0]) for z in (_pad_lo[2], _pad_hi[2])])
+                            for box in LEFT_FINGER_BOXES[FINGER_SLIDER:]
+                            for x in (box.pose[0, 3] - box.half_extents[0],
+                                      box.pose[0, 3] + box.half_extents[0])
+                            for z in (box.pose[2, 3] - box.half_extents[2],
+                                      box.pose[2, 3] + box.half_extents[2])])
 BELOW_BOTTOM = 0.001  # m the fingers may reach below the cube's bottom (the contact tolerance)
-MIN_COVER = 0.4  # of a side face under the pads: less and the cube may turn in the grip
+# Of a side face under the rubber pads: a 15 by 6 mm patch at least, which holds a 10 g cube
+# against slipping and turning many times over (docs/task-planner.md).
+MIN_COVER = 0.15
 GRIP_STEP = 0.005  # m between the grip points tried
-_FACE_SAMPLES = 9  # per side of the face, for its covered share
+_FACE_SAMPLES = 15  # per side of the face, for its covered share
 
 
 @dataclass(frozen=True)

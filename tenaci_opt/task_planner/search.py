@@ -71,6 +71,7 @@ class TaskStops:
                 "own_estimate_s": round(taken.seconds, 4),
                 "candidates_checked": step.checked.tried,
                 "clear": len(step.checked.clear),
+                "room": step.checked.roomy,
                 "reference": _reference_outcome(step, taken),
             })
         return {"order": list(self.order), "estimate_s": round(self.estimate, 4),
@@ -167,8 +168,24 @@ class _Search:
             if best is not None:
                 break
         if best is None:
-            raise TaskInfeasibleError(_refusal(intent, misses))
+            raise TaskInfeasibleError(_refusal(intent, self.exact_misses(misses)))
         return best
+
+    def exact_misses(self, misses: list) -> list:
+        """The transfers' misses, those that are a prescreen's bound checked again in full
+        where they could be the nearest: a refusal names the true nearest miss."""
+        exact = [(t, c) for t, c in misses if c.exact and c.nearest is not None]
+        best = min((c.nearest.shortfall for _, c in exact), default=math.inf)
+        bounded = sorted(((t, c) for t, c in misses if not c.exact and c.nearest is not None),
+                         key=lambda item: item[1].nearest.shortfall)
+        for transfer, checked in bounded:
+            if checked.nearest.shortfall >= best:
+                break
+            again = clear_candidates(self.arm, transfer, (), self.grasps, screen=False)
+            exact.append((transfer, again))
+            if again.nearest is not None:
+                best = min(best, again.nearest.shortfall)
+        return exact + [(t, c) for t, c in misses if c.nearest is None]
 
     def _sequence(self, objects, intent: CubeGoal, sequence, index: int, misses: list,
                   roomy: bool, relocate: bool):

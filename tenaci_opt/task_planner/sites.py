@@ -18,6 +18,7 @@ GRID = 0.025  # m: the plate's holes
 REACH = (0.12, 0.26)  # m from joint 1
 ROOM = 0.06  # m from a free site's centre to any object's box: the open fingers' half span
 NEAREST = 6  # free sites tried per rotation
+SPREAD = 0.05  # m at least between the free sites tried
 _ON_THE_BOARD = -0.005  # m: the reference's grasp heights are for a cube in a holder
 
 
@@ -57,4 +58,10 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
     detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
               + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
     order = np.lexsort((detour, ~both))  # where both grips reach first, then the shortest detour
-    return [(float(x), float(y)) for x, y in cells[order][:NEAREST]]
+    chosen: list[np.ndarray] = []
+    for cell in cells[order]:  # spread out: neighbouring cells fail alike
+        if all(np.hypot(*(cell - other)) >= SPREAD - 1e-9 for other in chosen):
+            chosen.append(cell)
+        if len(chosen) == NEAREST:
+            break
+    return [(float(x), float(y)) for x, y in chosen]

@@ -2,8 +2,7 @@
 quarter turn about the fingers' axis or not at all; and the world around it.
 
 A cube may be let go tilted by a little about the fingers' axis (`MAX_TILT`), its lowest edge
-`RELEASE_GAP` above its support, centred over its place: it lands on that edge and falls flat,
-its centre moving by half its side times (1 - cos + sin) of the tilt, 1.3 mm at 0.1 rad.
+`RELEASE_GAP` above its support: it lands on that edge and falls flat about it, onto its place.
 """
 
 from __future__ import annotations
@@ -45,14 +44,17 @@ class Transfer:
 
     @property
     def released(self) -> SceneObject:
-        """The cube as the fingers let it go: `place` (where it comes to rest) leaning by
-        `tilt` about its tangential axis, its lowest edge `RELEASE_GAP` above the support."""
+        """The cube as the fingers let it go: `place` (where it comes to rest) turned by
+        `tilt` about its tangential axis on the bottom edge it will land on, and raised
+        `RELEASE_GAP` above the support. Falling flat about that edge, it comes to rest on
+        `place` exactly."""
         half = CUBE_SIZE / 2
         c, s = math.cos(self.tilt), math.sin(self.tilt)
         lean = np.array([[c, 0.0, -s, 0.0], [0.0, 1.0, 0.0, 0.0], [s, 0.0, c, 0.0],
                          [0.0, 0.0, 0.0, 1.0]])
-        rise = RELEASE_GAP + half * (c + abs(s) - 1.0)
-        return self.place.moved_to(transform((0.0, 0.0, rise)) @ self.place.pose @ lean)
+        edge = transform((-math.copysign(half, s), 0.0, -half))  # the lowest, once leaning
+        pose = self.place.pose @ edge @ lean @ np.linalg.inv(edge)
+        return self.place.moved_to(transform((0.0, 0.0, RELEASE_GAP)) @ pose)
 
     @property
     def during(self) -> tuple[SceneObject, ...]:

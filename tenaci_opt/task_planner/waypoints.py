@@ -28,8 +28,10 @@ def stops_waypoints(arm: Arm, stops: TaskStops, avoidance_bounce: bool) -> tuple
                 ("above_finish", taken.pose_place + up, held, Role.VIA),
                 ("place", taken.pose_place, opened, Role.STOP),
                 ("retreat", taken.pose_place + up, opened, Role.VIA)]
+        tight = not step.checked.roomy  # the optimiser's legs keep straight up
         out += [Waypoint.at(pose, gripper, time=MOVE_TIMES[key], name=f"{label} {key}",
-                            role=role) for key, pose, gripper, role in rows]
+                            role=role, tight=tight and role is Role.STOP)
+                for key, pose, gripper, role in rows]
     if avoidance_bounce:
         out = avoidance_bounces(ProgramContext(arm, BaselineParams()), out)
     start = Waypoint.at(HOME_POSE, opened, name="start")

@@ -44,10 +44,12 @@ def test_a_grip_holds_the_cube_centre_where_it_says_at_any_pitch():
 
 
 def test_the_reference_grips_cover_the_faces_they_hold():
-    """Facing down the reference's TCP is 19.5 mm above the centre: the pads reach 1.2 mm
-    past it, over 14 of the face's 25 mm; facing straight it is 11.5 mm above."""
-    assert face_cover(-math.pi / 2, 0.0195, 0.0) == pytest.approx(5 / 9)
-    assert face_cover(0.0, 0.0, -0.0115) == pytest.approx(7 / 9)
+    """Facing down the reference's TCP is 19.5 mm above the centre: the rubber pads, 15 mm
+    wide, reach to 0.6 mm above it, over 7 of the 15 sampled rows of the face. Facing straight
+    it is 11.5 mm above, and the pads cover the face's whole width over its top 8.5 mm."""
+    assert face_cover(-math.pi / 2, 0.0195, 0.0) == pytest.approx(7 * 9 / 225)
+    assert face_cover(0.0, 0.0, -0.0115) == pytest.approx(5 * 15 / 225)
+    assert holds(-math.pi / 2, 0.0195, 0.0) and holds(0.0, 0.0, -0.0115)
     assert not holds(-math.pi / 2, 0.03, 0.0)  # the pads barely reach the cube
 
 
@@ -91,18 +93,22 @@ def test_the_task_is_done_at_the_end(searched, name):
 
 def test_a_rotation_blocked_in_place_is_made_at_a_free_site(searched):
     """2b's first cube, in the far corner, cannot be turned in its holder without the arm
-    meeting the board: it is rotated at a free site and carried back, red up."""
+    meeting the board: it is rotated at a free site, clear of every holder and cube, and
+    carried back, red up."""
     stops = searched("2b-demo-day")
     first = [s.transfer for s in stops.steps if s.transfer.cube == "cube 1"]
-    assert [t.action for t in first] == ["rotate at a free site", "move"]
-    site = first[0].place.position
-    assert "floor" in first[0].supports_place
-    for obj in first[0].before:
+    assert all(t.action != "rotate" for t in first)
+    rotations = [t for t in first if t.action == "rotate at a free site"]
+    assert len(rotations) == 1 and first[-1].action == "move"
+    site = rotations[0].place.position
+    assert "floor" in rotations[0].supports_place
+    for obj in rotations[0].before:
         if obj.kind in ("holder", "cube") and obj.name != "cube 1":
             lo, hi = obj.aabb()
             gap = np.maximum(np.maximum(lo[:2] - site[:2], site[:2] - hi[:2]), 0.0)
             assert np.linalg.norm(gap) >= 0.06
-    np.testing.assert_allclose(first[1].place.position[:2], first[0].pick.position[:2])
+    np.testing.assert_allclose(first[-1].place.position[:2], first[0].pick.position[:2])
+    assert first[-1].red_after == "up"
 
 
 def test_the_ranking_takes_the_fastest_chain(arm, searched, monkeypatch):
@@ -312,7 +318,8 @@ def test_the_optimised_plan_leaves_every_cube_as_the_task_asks(arm, planned, nam
 def test_the_floor_is_measured_as_fcl_measures_it(arm):
     """The candidates' board check (each solid's lowest point, in numpy) gives FCL's distances
     to the board on random configurations, to FCL's own micron (FCL's board is a 5 cm slab:
-    a solid buried deeper than that is left out of the comparison)."""
+    a solid buried deeper than half of it may leave through its underside, so those samples
+    are left out of the comparison)."""
     import collections
 
     from tenaci_opt.robot.collision_bodies import BODY_NAMES
@@ -326,7 +333,7 @@ def test_the_floor_is_measured_as_fcl_measures_it(arm):
     everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
     theirs = CollisionWorld(arm, (), near=0.003).clearance(
         q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts
-    deep = {k for k, _, _, d in mine if d < -0.04}
+    deep = {k for k, _, _, d in mine if d < -0.025}
     assert len(deep) < len(q) / 2
     ours = collections.defaultdict(list)
     fcl_ones = collections.defaultdict(list)
@@ -367,14 +374,14 @@ def test_a_hard_generated_layout_plans_clean(arm, path):
 
 
 def test_a_layout_the_holders_rule_out_is_refused_with_what_touches(arm):
-    """A generated stack whose first cube cannot be grasped from its holder without the
-    fingers in its walls or link5 in the next holder: refused in every order, in one line
-    naming the cube and the nearest miss."""
+    """A stack on holders 28 mm deep: a cube stands 2 mm above their walls, so no grasp holds
+    it without the fingers in the walls. Refused in every order, in one line naming the cube
+    and the fingers in its holder."""
     with pytest.raises(TaskInfeasibleError) as caught:
-        choose_stops(load_task(REPO / "tests" / "data" / "refused-stack-34-10.toml"), arm)
+        choose_stops(load_task(REPO / "tests" / "data" / "refused-deep-holders.toml"), arm)
     message = str(caught.value)
     assert "\n" not in message and "'cube 1' (cubes[0])" in message
-    assert "nearest miss" in message and "holder" in message
+    assert "nearest miss" in message and "finger" in message and "holder" in message
 
 
 def test_a_stack_whose_order_is_blocked_is_built_in_another(arm, monkeypatch):
@@ -430,9 +437,9 @@ def test_the_candidates_contacts_are_the_verification_s(arm):
                                                                 contact_below=0.002)
     worst: dict[int, float] = {}
     for k, _, obj, d in theirs.contacts:
-        if obj != "floor" or d > -0.04:  # FCL's board is a 5 cm slab
+        if obj != "floor" or d > -0.025:  # FCL's board is a 5 cm slab: see the test above
             worst[k] = min(worst.get(k, np.inf), d)
-    deep = {k for k, d in found.items() if d <= -0.04}
+    deep = {k for k, d in found.items() if d <= -0.025}
     assert len(worst) > 100
     assert set(found) - deep == set(worst) - deep
     for k in set(worst) - deep:
@@ -454,10 +461,15 @@ def test_a_refusal_with_nothing_in_reach_says_so():
 
 @pytest.mark.parametrize("name", CUBE_TASKS + ["2c-demo-day"])
 def test_no_finger_reaches_below_the_cube_it_holds(arm, searched, name):
-    """At every grasp and release taken, the finger pads (the boxes the verification checks,
+    """At every grasp and release taken, the fingers (the boxes the verification checks,
     placed by forward kinematics) stay above the held cube's bottom, less the millimetre of
     tolerance: lower, they would be pressing into what the cube stands on."""
-    from tenaci_opt.robot.collision_bodies import LEFT_FINGER_BOXES, RIGHT_FINGER_BOXES, body_frames
+    from tenaci_opt.robot.collision_bodies import (
+        FINGER_SLIDER,
+        LEFT_FINGER_BOXES,
+        RIGHT_FINGER_BOXES,
+        body_frames,
+    )
     from tenaci_opt.task_planner.grip import BELOW_BOTTOM
     from tenaci_opt.world.scene import CUBE_SIZE
 
@@ -471,9 +483,10 @@ def test_no_finger_reaches_below_the_cube_it_holds(arm, searched, name):
             bottom = cube.position[2] - CUBE_SIZE / 2
             for finger, boxes in (("finger_left", LEFT_FINGER_BOXES),
                                   ("finger_right", RIGHT_FINGER_BOXES)):
-                pad = boxes[1]
-                points = frames[finger] @ pad.pose @ (corners * [*pad.half_extents, 1.0]).T
-                assert points[2].min() >= bottom - BELOW_BOTTOM - 1e-6, (name, step.transfer.action)
+                for box in boxes[FINGER_SLIDER:]:
+                    points = frames[finger] @ box.pose @ (corners * [*box.half_extents, 1.0]).T
+                    assert points[2].min() >= bottom - BELOW_BOTTOM - 1e-6, (
+                        name, step.transfer.action)
 
 
 def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm, tmp_path):
@@ -523,3 +536,29 @@ def test_a_cube_resting_on_the_board_does_not_touch_it_deeper_than_it_is(arm):
         miss = object_miss(cube, (), frozenset(), "here")
         assert miss is not None and miss.required == LEG_BUFFER
         assert miss.distance == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("tilt", [MAX_TILT, -MAX_TILT])
+def test_a_leaning_release_falls_flat_onto_its_place(arm, tilt):
+    """Let go leaning, the cube lands on its lowest edge and the replay lets it fall flat
+    about it: it comes to rest on the transfer's place exactly, into its holder."""
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.search import _Search
+    from tenaci_opt.world.replay import let_go
+
+    task = load_task(REPO / "tasks" / "2a-demo-day.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    intent = next(iter(task_goals(task)))
+    objects = {o.name: o for o in scene.objects}
+    transfer = search.transfer(objects, intent, intent.finish, 0.0,
+                               objects[intent.cube.name].red, "move", tilt)
+    released = transfer.released
+    lean = math.acos(min(1.0, float(np.abs(released.pose[2, :3]).max())))
+    assert lean == pytest.approx(abs(tilt), abs=1e-9)
+    assert released.aabb()[0][2] == pytest.approx(transfer.place.aabb()[0][2] + RELEASE_GAP,
+                                                  abs=1e-12)
+    placed, _, faults = let_go(released, released.pose, transfer.during, scene)
+    assert not faults
+    np.testing.assert_allclose(placed.pose, transfer.place.pose, atol=1e-9)
