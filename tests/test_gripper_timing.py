@@ -13,6 +13,7 @@ from tenaci_opt.hardware.execute.errors import ExecutionFault
 from tenaci_opt.hardware.execute.executor import Executor, ExecutorSettings
 from tenaci_opt.hardware.execute.run_log import load_run_log
 from tenaci_opt.planners.gripper_schedule import (
+    SQUEEZE,
     _scheduled,
     clear_opening,
     pregrasp_opening,
@@ -48,9 +49,12 @@ def test_a_closing_stops_on_the_cube_and_squeezes_it(arm):
     tick = 0.0000183  # m of opening per tick, about
     assert response.opening.min() >= faces - tick
     assert abs(response.opening[-1] - faces) <= tick
-    # at rest on the faces, the current is the loop's squeeze: here the servo's stall
+    # at rest on the faces, the current is the loop's squeeze: the goal is 0.6 mm a finger
+    # past the faces, 0.053 rad of the servo; the P loop's duty for that, at 22.1 per rad/s
+    # of its 4.8 rad/s, is a quarter of the 4.1 N m stall, about 1.0 N m
     assert response.current[-1] == pytest.approx(squeeze_current(move), rel=1e-6)
-    assert squeeze_current(move) == pytest.approx(4.1 / (4.1 / 2.3) / 0.00269, rel=1e-3)
+    torque = 22.1 * 0.0529 / 4.8 * 4.1
+    assert squeeze_current(move) == pytest.approx(torque / (4.1 / 2.3) / 0.00269, rel=0.02)
     nothing = simulate_gripper(replace(move, width=None), duration=1.0)
     assert nothing.opening[-1] == pytest.approx(HOLD, abs=tick)
 
@@ -83,7 +87,8 @@ def plan_2a(planned):
 
 def test_the_plan_times_every_gripper_action(plan_2a):
     actions = [s.gripper_action for s in plan_2a.stages if s.gripper_action is not None]
-    assert [a.kind for a in actions] == ["grasp", "release"] * 4
+    transfers = len(plan_2a.settings["task_planner"]["transfers"])
+    assert transfers >= 3 and [a.kind for a in actions] == ["grasp", "release"] * transfers
     releases = [a for a in actions if a.kind == "release"]
     assert all(a.done == pytest.approx(clear_opening(CUBE_SIZE)) for a in releases)
     # a grasp closes from just wider than the cube and its play, not from open
@@ -91,7 +96,7 @@ def test_the_plan_times_every_gripper_action(plan_2a):
               if s.gripper_action is not None and s.gripper_action.kind == "grasp"]
     before = [plan_2a.stages[k - 1].gripper if k else plan_2a.waypoints[0].gripper
               for k in grasps]
-    assert before == pytest.approx([pregrasp_opening(CUBE_SIZE)] * 4)
+    assert before == pytest.approx([pregrasp_opening(CUBE_SIZE)] * transfers)
     assert plan_2a.whole_time == pytest.approx(
         plan_2a.duration + sum(a.hold_s for a in actions))
     assert plan_2a.verification.report.gripper.passed
@@ -120,6 +125,28 @@ def test_a_hold_shorter_than_the_gripper_fails_verification(plan_2a, arm, planne
                                            else s for i, s in enumerate(plan_2a.stages)))
     verdict = verify_plan(edited, arm, scene, margin=0.005)
     assert not verdict.passed and "not clear" in verdict.summary
+
+
+def test_an_opening_past_the_fingers_travel_fails_verification(plan_2a, arm, planned):
+    """A plan may command only openings the fingers reach; the executor could not send the
+    others. A fast grasp of an object nearly as narrow as the closed pads closes only to
+    where the fingers stop."""
+    scene = planned(TASK_2A, "optimised").scene
+    k = next(k for k, s in enumerate(plan_2a.stages) if s.gripper_action is not None
+             and s.gripper_action.kind == "grasp")
+    edited = replace(plan_2a, stages=tuple(replace(s, gripper=-0.012) if i == k else s
+                                           for i, s in enumerate(plan_2a.stages)))
+    verdict = verify_plan(edited, arm, scene, margin=0.005)
+    assert not verdict.passed
+    assert f"stage {k}: the gripper opening -0.01200 m is outside" in verdict.summary
+    narrow = 2 * (0.021 - 0.0095)  # its faces meet the pads at -9.5 mm, 0.5 mm from closed
+    assert contact_opening(narrow) - SQUEEZE < -0.010
+    grasp = next(s for s in _scheduled(replace(plan_2a, stages=tuple(
+        replace(st, gripper_action=None) for st in plan_2a.stages)), arm, [
+        replace(e, width=narrow) for e in replay(plan_2a, arm, scene).events],
+        "fast", set(), 0.01, plan_2a.settings["gripper"]["lead_s"], None).stages
+        if s.gripper_action is not None and s.gripper_action.kind == "grasp")
+    assert grasp.gripper == pytest.approx(-0.010)
 
 
 def test_the_verification_checks_the_fingers_as_they_open(arm, planned):

@@ -22,7 +22,7 @@ from ..core.errors import InvalidInputError, TenaciError
 from ..plans.plan import GripperAction, Plan, Verification
 from ..robot.arm import Arm
 from ..robot.collision_bodies import GRIPPER_BODIES
-from ..robot.gripper import FINGER_OPEN_M
+from ..robot.gripper import FINGER_CLOSED_M, FINGER_OPEN_M
 from ..robot.servo_params import BITS_PER_BYTE, STATUS_PACKET
 from ..servo import ServoParams
 from ..servo.gripper_motion import (
@@ -185,7 +185,7 @@ def _scheduled(plan: Plan, arm: Arm, events, style: str, wide: set[int], period:
                     done = clear_opening(width)
             elif kind == GRASP:
                 assert width is not None  # the world's grasps know what they close on
-                goal = contact_opening(width) - SQUEEZE
+                goal = max(contact_opening(width) - SQUEEZE, FINGER_CLOSED_M)
             elif kind == MOVE and goal > fingers and (ahead := next_width(k)) is not None \
                     and k not in wide:
                 goal = done = pregrasp_opening(ahead)

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..plans.plan import Plan
 from ..plans.verification import GripperActionCheck, GripperReport
+from ..robot.gripper import FINGER_CLOSED_M, FINGER_OPEN_M
 from ..servo import ProfileRegisters, ServoParams
 from ..servo.gripper_motion import (
     GRASP,
@@ -54,6 +55,9 @@ def check_gripper(plan: Plan, replayed: Replay, period: float = EXECUTOR_PERIOD,
     sweeps: list[np.ndarray | None] = [None] * len(plan.stages)
     fingers = plan.waypoints[0].gripper if plan.waypoints else None
     for k, stage in enumerate(plan.stages):
+        if not FINGER_CLOSED_M - 1e-9 <= stage.gripper <= FINGER_OPEN_M + 1e-9:
+            problems.append(f"stage {k}: the gripper opening {stage.gripper:.5f} m is outside "
+                            f"the fingers' travel, {FINGER_CLOSED_M}..{FINGER_OPEN_M} m")
         action = stage.gripper_action
         changed = fingers is None or abs(stage.gripper - fingers) > 1e-9
         start, fingers = fingers, stage.gripper

@@ -184,12 +184,12 @@ def test_allowed_contacts_are_only_around_grasps(planned, arm):
 def test_the_margin_applies_in_transit_not_at_the_grasps(planned, arm, monkeypatch):
     from tenaci_opt.verify import clearance_check
 
-    result = planned(REPO / "tasks" / "2a-demo-day.toml", "optimised")
+    result = planned(REPO / "tasks" / "2b-every-face.toml", "optimised")
     plan, scene = result.plan, result.scene
     report = plan.verification.report
     assert report.clearance.margin_m == 0.005 and plan.verification.passed
-    # At a grip the open fingers pass a neighbouring holder closer than the margin: the task
-    # put the cube there. On the way, the margin holds.
+    # At a grip the wrist passes a neighbouring holder closer than the margin: the task put
+    # the cube there. On the way, the margin holds.
     assert report.min_clearance_m < 0.005 <= report.min_clearance_in_transit_m
     stricter = verify_plan(plan, arm, scene, margin=report.min_clearance_in_transit_m + 0.002)
     assert not stricter.passed

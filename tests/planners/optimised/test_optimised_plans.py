@@ -210,17 +210,21 @@ def test_a_low_place_near_the_base_keeps_the_upper_arm_off_the_board(planned):
 
 
 def below_stops(plan, arm) -> float:
-    """The deepest any set-point goes below a stop it leaves or reaches while straight above
-    or under it (m; 0 when none)."""
+    """The deepest any set-point goes below the stops it leaves or reaches while straight
+    above or under them: below the lowest of those it is over (m; 0 when none). A motion
+    between two stops at one site may pass the higher one's height on its way to the other."""
     deepest = 0.0
     for k, stage in enumerate(plan.stages):
         ends = [plan.waypoints[stage.waypoint]]
         if k > 0:
             ends.append(plan.waypoints[plan.stages[k - 1].waypoint])
         tcp = arm.pose(stage.q)[:, :3]
+        floor = np.full(len(tcp), np.inf)  # the lowest stop each set-point is over
         for stop in (w for w in ends if w.role is Role.STOP):
             above = np.linalg.norm(tcp[:, :2] - stop.pose[:2], axis=1) < SITE_RADIUS
-            deepest = max(deepest, float(np.max(stop.z - tcp[above, 2], initial=0.0)))
+            floor[above] = np.minimum(floor[above], stop.z)
+        over = np.isfinite(floor)
+        deepest = max(deepest, float(np.max(floor[over] - tcp[over, 2], initial=0.0)))
     return deepest
 
 
