@@ -19,6 +19,10 @@ REACH = (0.12, 0.26)  # m from joint 1
 ROOM = 0.06  # m from a free site's centre to any object's box: the open fingers' half span
 NEAREST = 6  # free sites tried per rotation
 SPREAD = 0.05  # m at least between the free sites tried
+# A cube taken facing straight has the gripper and the wrist on the line towards joint 1:
+# this far in from the cube's centre (m), and this far to either side of that line.
+CORRIDOR = (0.02, 0.14)
+CORRIDOR_HALF_WIDTH = 0.03
 _ON_THE_BOARD = -0.005  # m: the reference's grasp heights are for a cube in a holder
 
 
@@ -57,7 +61,9 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
     cells, both = cells[keep], both[keep]
     detour = (np.hypot(cells[:, 0] - near[0], cells[:, 1] - near[1])
               + np.hypot(cells[:, 0] - towards[0], cells[:, 1] - towards[1]))
-    order = np.lexsort((detour, ~both))  # where both grips reach first, then the shortest detour
+    # where both grips reach first, then where a straight grasp's wrist meets nothing, then
+    # the shortest detour
+    order = np.lexsort((detour, _corridor_blocked(cells, objects), ~both))
     chosen: list[np.ndarray] = []
     for cell in cells[order]:  # spread out: neighbouring cells fail alike
         if all(np.hypot(*(cell - other)) >= SPREAD - 1e-9 for other in chosen):
@@ -65,3 +71,21 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
         if len(chosen) == NEAREST:
             break
     return [(float(x), float(y)) for x, y in chosen]
+
+
+def _corridor_blocked(cells: np.ndarray, objects) -> np.ndarray:
+    """(n,) whether an object's box comes within `CORRIDOR_HALF_WIDTH` of the line from each
+    cell (n, 2) towards joint 1, over the `CORRIDOR` where a straight grasp's gripper and wrist
+    are."""
+    radius = np.maximum(np.hypot(cells[:, 0], cells[:, 1]), 1e-9)
+    inward = -cells / radius[:, None]
+    steps = np.arange(CORRIDOR[0], CORRIDOR[1] + 1e-9, 0.01)
+    points = cells[:, None, :] + steps[None, :, None] * inward[:, None, :]  # (n, steps, 2)
+    blocked = np.zeros(len(cells), dtype=bool)
+    for obj in objects:
+        if obj.kind == "base":
+            continue
+        lo, hi = obj.aabb()
+        gap = np.maximum(np.maximum(lo[:2] - points, points - hi[:2]), 0.0)
+        blocked |= (np.linalg.norm(gap, axis=-1) < CORRIDOR_HALF_WIDTH).any(axis=1)
+    return blocked
