@@ -20,26 +20,40 @@ def penetration(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
     """(...,) how deep box a (centre (..., 3), axes as columns (..., 3, 3), half extents
     (..., 3)) and box b overlap (m); negative where an axis parts them (by at least that
     much: a lower bound of their distance, not the distance). Broadcasts over `...`."""
+    return penetration_grown(centre_a, axes_a, half_a, centre_b, axes_b, half_b, 0.0)[0]
+
+
+def penetration_grown(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
+                      centre_b: np.ndarray, axes_b: np.ndarray, half_b: np.ndarray,
+                      grow: float) -> tuple[np.ndarray, np.ndarray]:
+    """(depth, grown): `penetration` of the two boxes, and of the two with box a's half
+    extents grown by `grow` (m), in one pass: each axis's overlap is linear in a's extents."""
     rotation = np.swapaxes(axes_a, -1, -2) @ axes_b  # b's axes in a's frame
     spread = np.abs(rotation)
     offset = np.einsum("...ji,...j->...i", axes_a, centre_b - centre_a)  # in a's frame
-    depth = np.min(half_a + np.einsum("...ij,...j->...i", spread, half_b) - np.abs(offset),
-                   axis=-1)
+    on_a = half_a + np.einsum("...ij,...j->...i", spread, half_b) - np.abs(offset)
+    depth, grown = np.min(on_a, axis=-1), np.min(on_a + grow, axis=-1)
     along_b = np.einsum("...i,...ij->...j", offset, rotation)
-    depth = np.minimum(depth, np.min(np.einsum("...i,...ij->...j", half_a, spread) + half_b
-                                     - np.abs(along_b), axis=-1))
+    on_b = np.einsum("...i,...ij->...j", half_a, spread) + half_b - np.abs(along_b)
+    depth = np.minimum(depth, np.min(on_b, axis=-1))
+    grown = np.minimum(grown, np.min(on_b + grow * spread.sum(axis=-2), axis=-1))
     for i in range(3):
         i1, i2 = (i + 1) % 3, (i + 2) % 3
         for j in range(3):
             j1, j2 = (j + 1) % 3, (j + 2) % 3
             length = np.sqrt(np.maximum(1.0 - rotation[..., i, j] ** 2, 0.0))
-            reach = (half_a[..., i1] * spread[..., i2, j] + half_a[..., i2] * spread[..., i1, j]
-                     + half_b[..., j1] * spread[..., i, j2] + half_b[..., j2] * spread[..., i, j1])
+            reach_a = half_a[..., i1] * spread[..., i2, j] + half_a[..., i2] * spread[..., i1, j]
+            reach = (reach_a + half_b[..., j1] * spread[..., i, j2]
+                     + half_b[..., j2] * spread[..., i, j1])
             gap = np.abs(offset[..., i2] * rotation[..., i1, j]
                          - offset[..., i1] * rotation[..., i2, j])
-            overlap = (reach - gap) / np.maximum(length, _PARALLEL)
-            depth = np.where(length > _PARALLEL, np.minimum(depth, overlap), depth)
-    return depth
+            axis = length > _PARALLEL
+            scale = 1.0 / np.maximum(length, _PARALLEL)
+            overlap = (reach - gap) * scale
+            depth = np.where(axis, np.minimum(depth, overlap), depth)
+            extra = grow * (spread[..., i2, j] + spread[..., i1, j]) * scale
+            grown = np.where(axis, np.minimum(grown, overlap + extra), grown)
+    return depth, grown
 
 
 def separated(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,

@@ -19,13 +19,21 @@ from ..robot.dh import OPENMANIPULATOR_X_DH
 from ..world.collision import CONTACT_TOLERANCE
 from ..world.scene import CUBE_SIZE, SceneObject
 from ..world.self_collision import elbow_fold_limit
-from .candidates import LEG_HEIGHTS, Candidate, Pool, around, enumerate_candidates
+from .candidates import (
+    LEG_HEIGHTS,
+    NEAR_MISSES,
+    Candidate,
+    Pool,
+    around,
+    enumerate_candidates,
+)
 from .contacts import (
     AT_STOP,
     LEG_BUFFER,
     ROOMY,
     Miss,
     Surroundings,
+    allowed_pairs,
     arm_poses,
     checked_pairs,
     contacts_at,
@@ -37,6 +45,7 @@ from .contacts import (
     world_of,
 )
 from .estimate import rest_to_rest
+from .grip import GripTable
 from .transfer import Transfer
 
 BATCH = 8  # candidates checked at once (then twice as many, and so on)
@@ -83,6 +92,9 @@ class EndChecks:
     world: Surroundings
     pairs: np.ndarray  # (phases, arm solids, statics) bool: measured in each phase
     floor: np.ndarray  # (phases, arm solids) bool: the board measured in each phase
+    # (phases, arm solids, statics + 1) bool: the pairs each phase allows to touch, the board
+    # last (a contact's `ON_THE_BOARD` index)
+    allowed: np.ndarray
 
 
 def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
@@ -120,7 +132,9 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
                         for members in (set(phase.world.objects) for phase in checks)], dtype=bool)
     pairs = present[:, None, :] & checked_pairs(world.owners, frozenset())[None]
     floor = np.tile(floor_checked(frozenset()), (len(checks), 1))
-    return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor)
+    allowed = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
+    return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor,
+                     allowed)
 
 
 @dataclass(frozen=True)
@@ -149,24 +163,26 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
     which_opening = np.array([openings.index(phase.opening) for phase in phases_])
     found = contacts_at(checks.world, poses[which_opening[phase_of], candidate, height],
                         checks.pairs[phase_of], checks.floor[phase_of], ROOMY)
-    roomy = [True] * n
-    first: dict[int, tuple[int, Miss]] = {}  # candidate -> (its first failed phase, worst there)
-    for sample, body, obj, distance in found:
-        i, k = int(phase_of[sample]), int(candidate[sample])
-        if (body, obj) in phases_[i].allowed:
-            needed = -CONTACT_TOLERANCE  # may touch: the fingers on the cube, or its support
-        else:
-            roomy[k] = False
-            needed = AT_STOP if height[sample] == 0 else LEG_BUFFER
-        if distance >= needed or (k in first and first[k][0] < i):
-            continue
-        miss = Miss(body, obj, distance, needed, phases_[i].where)
-        if k not in first or first[k][0] > i or miss.shortfall > first[k][1].shortfall:
-            first[k] = (i, miss)
+    phase, k = phase_of[found.sample], candidate[found.sample]
+    # may touch: the fingers on the cube, or its support; all else keeps its distance
+    allowed = checks.allowed[phase, found.solid, found.static]
+    needed = np.where(allowed, -CONTACT_TOLERANCE,
+                      np.where(height[found.sample] == 0, AT_STOP, LEG_BUFFER))
+    tight = np.zeros(n, dtype=bool)
+    tight[k[~allowed]] = True
+    failing = np.flatnonzero(found.distance < needed)
+    # each candidate's miss: in the first phase it fails, the worst there
+    order = failing[np.lexsort(((found.distance - needed)[failing], phase[failing],
+                                k[failing]))]
+    firsts = order[np.r_[True, k[order][1:] != k[order][:-1]]] if order.size else order
+    first: dict[int, tuple[int, Miss]] = {
+        int(k[j]): (int(phase[j]), Miss(found.body(j), found.obj(j), float(found.distance[j]),
+                                        float(needed[j]), phases_[phase[j]].where))
+        for j in firsts}
     for k, miss in _folded(legs).items():
         first.setdefault(k, (-1, miss))
-    return [Verdict(first[k][1], False) if k in first else Verdict(None, roomy[k])
-            for k in range(n)]
+    return [Verdict(first[c][1], False) if c in first else Verdict(None, not tight[c])
+            for c in range(n)]
 
 
 def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
@@ -183,10 +199,12 @@ def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
     poses = arm_poses(checks.world, legs[:, 0], phase.opening)
     found = contacts_at(checks.world, poses, np.broadcast_to(mask, (n, *mask.shape)),
                         np.zeros(poses.shape[:2], dtype=bool), 0.0)
-    worst: dict[int, Miss] = {}
-    for k, body, obj, distance in found:
-        if distance < -CONTACT_TOLERANCE and (k not in worst or distance < worst[k].distance):
-            worst[k] = Miss(body, obj, distance, -CONTACT_TOLERANCE, phase.where)
+    inside = np.flatnonzero(found.distance < -CONTACT_TOLERANCE)
+    order = inside[np.lexsort((found.distance[inside], found.sample[inside]))]
+    samples = found.sample[order]
+    worst = {int(found.sample[j]): Miss(found.body(j), found.obj(j), float(found.distance[j]),
+                                        -CONTACT_TOLERANCE, phase.where)
+             for j in (order[np.r_[True, samples[1:] != samples[:-1]]] if order.size else ())}
     return [worst.get(k) for k in range(n)]
 
 
@@ -210,6 +228,16 @@ class Grasps:
     screens: dict[tuple, dict[int, Miss | None]] = field(default_factory=dict)  # prescreen's
     lifts: dict[tuple, Miss | None] = field(default_factory=dict)  # the cube's own lift
     checks: dict[tuple, EndChecks] = field(default_factory=dict)
+    # finer grips about a transfer's nearest misses, by those misses' grips: transfers of one
+    # cube that miss alike share the table, and so what is learnt of its grasps
+    refined: dict[tuple, GripTable] = field(default_factory=dict)
+
+    def table_around(self, candidates: list[Candidate]) -> GripTable:
+        key = tuple((round(c.pitch_pick, 9), round(c.grip.along, 9), round(c.grip.up, 9))
+                    for c in candidates[:NEAR_MISSES])
+        if key not in self.refined:
+            self.refined[key] = around(candidates)
+        return self.refined[key]
 
     def checks_of(self, arm: Arm, transfer: Transfer) -> EndChecks:
         key = (transfer.pick, tuple(transfer.before))
@@ -316,7 +344,11 @@ def clear_candidates(arm: Arm, transfer: Transfer,
             fresh, prescreen(pick_checks, pool.legs_pick[fresh]), strict=True)})
         misses = {i: miss for i in range(len(pool))
                   if (miss := known[int(pool.rows[i])]) is not None}
-        alive = [i for i in range(len(pool)) if i not in misses]
+        # a grasp already checked in full and failed needs no release screened: its own miss
+        # comes from what the grasps learnt
+        checked = grasps.verdicts_of(transfer, pool.table)
+        alive = [i for i in range(len(pool)) if i not in misses and not (
+            (verdict := checked.get(int(pool.rows[i]))) is not None and verdict.miss is not None)]
         misses.update({i: miss for i, miss in zip(
             alive, prescreen(place_checks, pool.legs_place[alive]), strict=True)
             if miss is not None})
@@ -351,7 +383,8 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         first = []
     if not roomy and not tight and near_misses:
         near_misses.sort(key=lambda item: item[0])
-        refined = enumerate_candidates(arm, transfer, around([c for _, c in near_misses]))
+        refined = enumerate_candidates(arm, transfer,
+                                       grasps.table_around([c for _, c in near_misses]))
         if len(refined):
             kept, refined_out = screened(refined)
             tried += len(refined_out) + check_rows(refined, kept)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from ..core.box_overlap import TOUCHING, penetration, separated
+from ..core.box_overlap import TOUCHING, penetration_grown
 from ..robot.arm import Arm
 from ..robot.collision_bodies import GRIPPER_BODIES, body_primitives
 from ..world.collision import (
@@ -61,6 +61,45 @@ class Miss:
         depth = (f"{-self.distance * 1000:.1f} mm into it" if self.distance < 0
                  else f"{self.distance * 1000:.1f} mm from it")
         return f"{self.body} with {self.obj}, {depth} {self.where}"
+
+
+ON_THE_BOARD = -1  # a contact's static index when it is with the board
+
+
+@dataclass(frozen=True, eq=False)
+class Contacts:
+    """Contacts of the arm's solids, as arrays (m,): the sample, the arm's solid (an index
+    into the built-in solids), the object's solid (an index into `owners`, or
+    `ON_THE_BOARD`) and the distance (m, negative: inside)."""
+
+    sample: np.ndarray
+    solid: np.ndarray
+    static: np.ndarray
+    distance: np.ndarray
+    owners: tuple[str, ...]  # the object of each static solid
+
+    @staticmethod
+    def none(owners: tuple[str, ...]) -> Contacts:
+        empty = np.zeros(0, dtype=int)
+        return Contacts(empty, empty, empty, np.zeros(0), owners)
+
+    def joined(self, other: Contacts) -> Contacts:
+        """These and `other`'s (with the board, or of the same surroundings)."""
+        return Contacts(*(np.concatenate([getattr(self, f), getattr(other, f)])
+                          for f in ("sample", "solid", "static", "distance")),
+                        self.owners or other.owners)
+
+    def body(self, i: int) -> str:
+        return _ROBOT[int(self.solid[i])].body
+
+    def obj(self, i: int) -> str:
+        static = int(self.static[i])
+        return FLOOR.name if static == ON_THE_BOARD else self.owners[static]
+
+    def rows(self) -> list[tuple[int, str, str, float]]:
+        """(sample, body, object, distance) of each."""
+        return [(int(self.sample[i]), self.body(i), self.obj(i), float(self.distance[i]))
+                for i in range(len(self.sample))]
 
 
 def finger_pairs(names) -> frozenset[tuple[str, str]]:
@@ -156,15 +195,13 @@ def _lowest_points(pose: np.ndarray, box_halves: np.ndarray, cylinders: np.ndarr
     return pose[..., 2, 3] - np.where(is_box, reach, rim)
 
 
-def _floor_contacts(pose: np.ndarray, checked: np.ndarray, required: float
-                    ) -> list[tuple[int, str, str, float]]:
-    """(sample, body, "floor", height) for each solid of the arm (world poses (n, solids, 4,
-    4)) whose lowest point is below `required`, of those `checked` ((solids,) bool, or one
-    such per sample)."""
+def _floor_contacts(pose: np.ndarray, checked: np.ndarray, required: float) -> Contacts:
+    """The arm's solids (world poses (n, solids, 4, 4)) whose lowest point is below
+    `required` above the board, of those `checked` ((solids,) bool, or one such per sample);
+    the distance is that height."""
     lowest = _lowest_points(pose, _BOX_HALVES, _CYLINDERS, _IS_BOX)
     k, s = np.nonzero((lowest < required) & checked)
-    return [(int(a), _ROBOT[b].body, "floor", float(lowest[a, b]))
-            for a, b in zip(k, s, strict=True)]
+    return Contacts(k, s, np.full(len(k), ON_THE_BOARD), lowest[k, s], ())
 
 
 def _object_height(obj: SceneObject) -> float:
@@ -178,13 +215,13 @@ def _object_height(obj: SceneObject) -> float:
 
 
 def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray,
-                     required: float) -> list[tuple[int, str, str, float]]:
-    """(sample, body, object, distance) for each pair of an arm's solid and an object's
-    closer than `required`, of the pairs `checked` ((solids, statics) bool, or one such per
-    sample). Pairs whose bounding boxes come that near are tested on their separating axes,
-    one box grown by `required`; FCL measures those the test cannot tell apart."""
+                     required: float) -> Contacts:
+    """Each pair of an arm's solid and an object's closer than `required`, of the pairs
+    `checked` ((solids, statics) bool, or one such per sample). Pairs whose bounding boxes
+    come that near are tested on their separating axes, one box grown by `required`; FCL
+    measures those the test cannot tell apart."""
     if not around.owners or not len(pose):
-        return []
+        return Contacts.none(around.owners)
     checked = np.broadcast_to(checked, (len(pose), *checked.shape[-2:]))
     halves = _HALVES
     lo, hi = world_aabb_of(pose, halves)
@@ -195,31 +232,29 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray
     k, pair = np.nonzero(_near(lo[:, solid], hi[:, solid], around.lo[static],
                                around.hi[static], required) & checked[:, solid, static])
     if not k.size:
-        return []
+        return Contacts.none(around.owners)
     s, t = solid[pair], static[pair]  # sorted by sample, then solid
-    args = (pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s], around.centres[t],
-            around.axes[t], around.halves[t])
-    near = ~separated(*args[:2], halves[s] + required, *args[3:])
-    # two boxes that overlap are as deep in each other as the separating axes say
-    depth = penetration(*args)
+    # two boxes that overlap are as deep in each other as the separating axes say; grown by
+    # `required`, those that still do not overlap are that far apart
+    depth, grown = penetration_grown(pose[k, s, :3, 3], pose[k, s, :3, :3], halves[s],
+                                     around.centres[t], around.axes[t], around.halves[t],
+                                     required)
+    near = grown >= 0.0
     inside = near & _IS_BOX[s] & around.is_box[t] & (depth >= -TOUCHING)
-    found = [(int(k1), _ROBOT[s1].body, around.owners[t1], float(-d))
-             for k1, s1, t1, d in zip(k[inside], s[inside], t[inside], depth[inside],
-                                      strict=True)]
+    distance = np.where(inside, -depth, np.inf)
     request = fcl.DistanceRequest(enable_signed_distance=True)
     placed = None
-    measure = near & ~inside
-    for k1, s1, t1 in zip(k[measure], s[measure], t[measure], strict=True):
-        solid = _ROBOT[s1]
+    for i in np.flatnonzero(near & ~inside):
+        k1, s1, t1 = int(k[i]), int(s[i]), int(t[i])
+        solid_ = _ROBOT[s1]
         if placed != (k1, s1):  # the pairs come sorted by sample and solid
-            solid.fcl_object.setTransform(fcl.Transform(pose[k1, s1, :3, :3],
-                                                        pose[k1, s1, :3, 3]))
+            solid_.fcl_object.setTransform(fcl.Transform(pose[k1, s1, :3, :3],
+                                                         pose[k1, s1, :3, 3]))
             placed = (k1, s1)
-        distance = fcl.distance(solid.fcl_object, around.fcl_objects[t1], request,
-                                fcl.DistanceResult())
-        if distance < required:
-            found.append((int(k1), solid.body, around.owners[t1], float(distance)))
-    return found
+        distance[i] = fcl.distance(solid_.fcl_object, around.fcl_objects[t1], request,
+                                   fcl.DistanceResult())
+    found = distance < required
+    return Contacts(k[found], s[found], t[found], distance[found], around.owners)
 
 
 def _near(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray,
@@ -234,6 +269,14 @@ def checked_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
     allowed = allowed | ALWAYS_ALLOWED
     return np.array([[(solid.body, owner) not in allowed for owner in owners]
                      for solid in _ROBOT]).reshape(len(_ROBOT), len(owners))
+
+
+@functools.lru_cache(maxsize=256)
+def allowed_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
+    """(solids, statics + 1) bool: the pairs of an arm's solid and an object's that `allowed`
+    holds, the board last (a contact's `ON_THE_BOARD` index)."""
+    return np.array([[(solid.body, name) in allowed for name in (*owners, FLOOR.name)]
+                     for solid in _ROBOT], dtype=bool).reshape(len(_ROBOT), len(owners) + 1)
 
 
 def finger_solids() -> np.ndarray:
@@ -267,12 +310,12 @@ def solid_count(obj: SceneObject) -> int:
 
 
 def contacts_at(around: Surroundings, pose: np.ndarray, pairs: np.ndarray, floor: np.ndarray,
-                required: float) -> list[tuple[int, str, str, float]]:
-    """(sample, body, object, distance) for every contact closer than `required` of the arm's
-    solids at poses (n, solids, 4, 4): with the objects, of the `pairs` checked ((n, solids,
-    statics) bool), and with the board, of the solids `floor` checked ((n, solids))."""
-    return [*_object_contacts(around, pose, pairs, required),
-            *_floor_contacts(pose, floor, required)]
+                required: float) -> Contacts:
+    """Every contact closer than `required` of the arm's solids at poses (n, solids, 4, 4):
+    with the objects, of the `pairs` checked ((n, solids, statics) bool), and with the board,
+    of the solids `floor` checked ((n, solids))."""
+    return _object_contacts(around, pose, pairs, required).joined(
+        _floor_contacts(pose, floor, required))
 
 
 def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,

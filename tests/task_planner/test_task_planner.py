@@ -329,7 +329,7 @@ def test_the_floor_is_measured_as_fcl_measures_it(arm):
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.limits.lower_array * 0.8, arm.limits.upper_array * 0.8, (3000, 4))
     _, poses = world_of(arm, ()).world.solid_poses(q, 0.0, None)
-    mine = _floor_contacts(np.stack(poses, axis=1), floor_checked(frozenset()), 0.002)
+    mine = _floor_contacts(np.stack(poses, axis=1), floor_checked(frozenset()), 0.002).rows()
     everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
     theirs = CollisionWorld(arm, (), near=0.003).clearance(
         q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts
@@ -431,7 +431,7 @@ def test_the_candidates_contacts_are_the_verification_s(arm):
     found: dict[int, float] = {}
     for k, _, _, d in contacts_at(around, poses, np.broadcast_to(pairs, (len(q), *pairs.shape)),
                                   np.broadcast_to(floor_checked(frozenset()), poses.shape[:2]),
-                                  0.002):
+                                  0.002).rows():
         found[k] = min(found.get(k, np.inf), d)
     theirs = CollisionWorld(arm, objects, near=0.003).clearance(q, opening, None,
                                                                 contact_below=0.002)
