@@ -121,15 +121,22 @@ def _grasps(arm: Arm, centre: tuple[float, ...], table: GripTable
     return poses, legs_above(arm, poses).swapaxes(0, 1)
 
 
+@functools.lru_cache(maxsize=256)
+def _releasable(table: GripTable, turn: float) -> np.ndarray:
+    """The rows of `table` whose grip, turned by `turn` rad, is still a release pitch tried
+    and keeps the fingers above the cube's bottom."""
+    place_pitch = table.pitch + turn
+    return np.flatnonzero((place_pitch >= PITCH_RANGE[0] - 1e-9)
+                          & (place_pitch <= PITCH_RANGE[1] + 1e-9)
+                          & fingers_above_bottom(place_pitch, table.along, table.up))
+
+
 def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None = None) -> Pool:
     """Every reachable candidate of the grips in `table` (default: the whole `grip_table`),
     in order of the bound of its own time."""
     table = table or grip_table(*PITCH_RANGE, PITCH_STEP)
     turn = transfer.turn + transfer.tilt
-    place_pitch = table.pitch + turn
-    rows = np.flatnonzero((place_pitch >= PITCH_RANGE[0] - 1e-9)
-                          & (place_pitch <= PITCH_RANGE[1] + 1e-9)
-                          & fingers_above_bottom(place_pitch, table.along, table.up))
+    rows = _releasable(table, round(turn, 9))
     pitch, along, up = table.pitch[rows], table.along[rows], table.up[rows]
     picks, legs_pick = _grasps(arm, tuple(np.round(transfer.pick.position, 9)), table)
     picks, legs_pick = picks[rows], legs_pick[rows]

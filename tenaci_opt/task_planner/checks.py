@@ -78,7 +78,7 @@ class Phase:
     end: str  # "pick" or "place"
     heights: tuple[int, ...]
     opening: float
-    world: Surroundings
+    objects: tuple[SceneObject, ...]
     allowed: frozenset
     where: str
 
@@ -116,25 +116,24 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
         names = ("at the release", "lowering the cube", "leaving the release",
                  "opening at the release")
     allowed = finger_pairs({transfer.cube, *supports})
-    opening_world = world_of(arm, opening)
-    rows: list[tuple] = [(end, (0,), held, world_of(arm, at_stop), allowed, names[0])]
-    rows += [(end, (h,), held, world_of(arm, (*transfer.during, _cube_lifted(
-        cube, LEG_HEIGHTS[h]))), allowed, names[1]) for h in range(1, len(LEG_HEIGHTS))]
-    rows += [(end, tuple(range(len(LEG_HEIGHTS))), opened, opening_world, allowed, names[2]),
-             (end, (0,), between, opening_world, allowed, names[3])]
+    rows: list[tuple] = [(end, (0,), held, tuple(at_stop), allowed, names[0])]
+    rows += [(end, (h,), held, (*transfer.during, _cube_lifted(cube, LEG_HEIGHTS[h])), allowed,
+              names[1]) for h in range(1, len(LEG_HEIGHTS))]
+    rows += [(end, tuple(range(len(LEG_HEIGHTS))), opened, tuple(opening), allowed, names[2]),
+             (end, (0,), between, tuple(opening), allowed, names[3])]
     checks = [Phase(*row) for row in rows]
-    objects = list(dict.fromkeys(o for phase in checks for o in phase.world.objects))
+    objects = list(dict.fromkeys(o for phase in checks for o in phase.objects))
     world = world_of(arm, objects)
     owner = [o for o in objects for _ in range(solid_count(o))]  # each static's object
     # every pair is measured (those a phase allows may touch, up to the tolerance), each phase
     # against its own objects
     present = np.array([[o in members for o in owner]
-                        for members in (set(phase.world.objects) for phase in checks)], dtype=bool)
+                        for members in (set(phase.objects) for phase in checks)], dtype=bool)
     pairs = present[:, None, :] & checked_pairs(world.owners, frozenset())[None]
     floor = np.tile(floor_checked(frozenset()), (len(checks), 1))
-    allowed = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
+    allowed_by_phase = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor,
-                     allowed)
+                     allowed_by_phase)
 
 
 @dataclass(frozen=True)
@@ -192,13 +191,14 @@ def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
     n = legs.shape[0]
     phase = checks.phases[0]
     held = {obj for _, obj in phase.allowed}
-    mask = (checks.pairs[0] & finger_solids()[:, None]
+    fingers = np.flatnonzero(finger_solids())
+    mask = (checks.pairs[0][fingers]
             & np.array([owner in held for owner in checks.world.owners])[None, :])
     if not n or not mask.any():
         return [None] * n
-    poses = arm_poses(checks.world, legs[:, 0], phase.opening)
+    poses = arm_poses(checks.world, legs[:, 0], phase.opening, fingers)
     found = contacts_at(checks.world, poses, np.broadcast_to(mask, (n, *mask.shape)),
-                        np.zeros(poses.shape[:2], dtype=bool), 0.0)
+                        np.zeros(poses.shape[:2], dtype=bool), 0.0, fingers)
     inside = np.flatnonzero(found.distance < -CONTACT_TOLERANCE)
     order = inside[np.lexsort((found.distance[inside], found.sample[inside]))]
     samples = found.sample[order]

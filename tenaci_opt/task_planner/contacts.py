@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core.box_overlap import TOUCHING, penetration_grown
 from ..robot.arm import Arm
-from ..robot.collision_bodies import GRIPPER_BODIES, body_primitives
+from ..robot.collision_bodies import GRIPPER_BODIES, body_frames, body_primitives
 from ..world.collision import (
     ALWAYS_ALLOWED,
     CONTACT_TOLERANCE,
@@ -85,8 +85,10 @@ class Contacts:
 
     def joined(self, other: Contacts) -> Contacts:
         """These and `other`'s (with the board, or of the same surroundings)."""
-        return Contacts(*(np.concatenate([getattr(self, f), getattr(other, f)])
-                          for f in ("sample", "solid", "static", "distance")),
+        def both(field: str) -> np.ndarray:
+            return np.concatenate([getattr(self, field), getattr(other, field)])
+
+        return Contacts(both("sample"), both("solid"), both("static"), both("distance"),
                         self.owners or other.owners)
 
     def body(self, i: int) -> str:
@@ -142,6 +144,9 @@ _BOXES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _boxes_of(obj: SceneObject) -> _ObjectBoxes:
+    boxes = _BOXES.get(obj)
+    if boxes is not None:
+        return boxes
     if obj not in _BOXES:
         solids = static_solids([obj])
         primitives = obj.world_primitives()
@@ -195,13 +200,14 @@ def _lowest_points(pose: np.ndarray, box_halves: np.ndarray, cylinders: np.ndarr
     return pose[..., 2, 3] - np.where(is_box, reach, rim)
 
 
-def _floor_contacts(pose: np.ndarray, checked: np.ndarray, required: float) -> Contacts:
-    """The arm's solids (world poses (n, solids, 4, 4)) whose lowest point is below
-    `required` above the board, of those `checked` ((solids,) bool, or one such per sample);
-    the distance is that height."""
-    lowest = _lowest_points(pose, _BOX_HALVES, _CYLINDERS, _IS_BOX)
+def _floor_contacts(pose: np.ndarray, checked: np.ndarray, required: float,
+                    index: np.ndarray) -> Contacts:
+    """The arm's solids (world poses (n, m, 4, 4) of the solids `index` (m,)) whose lowest
+    point is below `required` above the board, of those `checked` ((m,) bool, or one such
+    per sample); the distance is that height."""
+    lowest = _lowest_points(pose, _BOX_HALVES[index], _CYLINDERS[index], _IS_BOX[index])
     k, s = np.nonzero((lowest < required) & checked)
-    return Contacts(k, s, np.full(len(k), ON_THE_BOARD), lowest[k, s], ())
+    return Contacts(k, index[s], np.full(len(k), ON_THE_BOARD), lowest[k, s], ())
 
 
 def _object_height(obj: SceneObject) -> float:
@@ -215,15 +221,15 @@ def _object_height(obj: SceneObject) -> float:
 
 
 def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray,
-                     required: float) -> Contacts:
-    """Each pair of an arm's solid and an object's closer than `required`, of the pairs
-    `checked` ((solids, statics) bool, or one such per sample). Pairs whose bounding boxes
-    come that near are tested on their separating axes, one box grown by `required`; FCL
-    measures those the test cannot tell apart."""
+                     required: float, index: np.ndarray) -> Contacts:
+    """Each pair of an arm's solid (poses (n, m, 4, 4) of the solids `index` (m,)) and an
+    object's closer than `required`, of the pairs `checked` ((m, statics) bool, or one such
+    per sample). Pairs whose bounding boxes come that near are tested on their separating
+    axes, one box grown by `required`; FCL measures those the test cannot tell apart."""
     if not around.owners or not len(pose):
         return Contacts.none(around.owners)
     checked = np.broadcast_to(checked, (len(pose), *checked.shape[-2:]))
-    halves = _HALVES
+    halves = _HALVES[index]
     lo, hi = world_aabb_of(pose, halves)
     # pairs whose boxes come near for some sample first: most objects are far from the arm
     solid, static = np.nonzero(_near(lo.min(axis=0)[:, None], hi.max(axis=0)[:, None],
@@ -240,13 +246,13 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray
                                      around.centres[t], around.axes[t], around.halves[t],
                                      required)
     near = grown >= 0.0
-    inside = near & _IS_BOX[s] & around.is_box[t] & (depth >= -TOUCHING)
+    inside = near & _IS_BOX[index[s]] & around.is_box[t] & (depth >= -TOUCHING)
     distance = np.where(inside, -depth, np.inf)
     request = fcl.DistanceRequest(enable_signed_distance=True)
     placed = None
     for i in np.flatnonzero(near & ~inside):
         k1, s1, t1 = int(k[i]), int(s[i]), int(t[i])
-        solid_ = _ROBOT[s1]
+        solid_ = _ROBOT[index[s1]]
         if placed != (k1, s1):  # the pairs come sorted by sample and solid
             solid_.fcl_object.setTransform(fcl.Transform(pose[k1, s1, :3, :3],
                                                          pose[k1, s1, :3, 3]))
@@ -254,7 +260,7 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray
         distance[i] = fcl.distance(solid_.fcl_object, around.fcl_objects[t1], request,
                                    fcl.DistanceResult())
     found = distance < required
-    return Contacts(k[found], s[found], t[found], distance[found], around.owners)
+    return Contacts(k[found], index[s[found]], t[found], distance[found], around.owners)
 
 
 def _near(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray,
@@ -295,13 +301,19 @@ def world_aabb_of(poses: np.ndarray, halves: np.ndarray) -> tuple[np.ndarray, np
     return poses[..., :3, 3] - reach, poses[..., :3, 3] + reach
 
 
-def arm_poses(around: Surroundings, q: np.ndarray, opening) -> np.ndarray:
-    """(..., solids, 4, 4) world poses of the arm's solids at configurations q (..., 4) with
-    the gripper's opening (m, broadcast to q's batch)."""
+def arm_poses(around: Surroundings, q: np.ndarray, opening,
+              solids: np.ndarray | None = None) -> np.ndarray:
+    """(..., solids, 4, 4) world poses of the arm's solids (those of index `solids`, default
+    all) at configurations q (..., 4) with the gripper's opening (m, broadcast to q's
+    batch)."""
     q = np.asarray(q, float)
     flat_opening = np.broadcast_to(np.asarray(opening, float), q.shape[:-1]).reshape(-1)
-    poses = around.world.solid_poses(q.reshape(-1, 4), flat_opening, None)[1]
-    return np.stack(poses, axis=1).reshape(*q.shape[:-1], len(_ROBOT), 4, 4)
+    if solids is None:
+        poses = around.world.solid_poses(q.reshape(-1, 4), flat_opening, None)[1]
+    else:
+        frames = body_frames(around.world.arm, q.reshape(-1, 4), flat_opening).frames
+        poses = [frames[_ROBOT[i].frame] @ _ROBOT[i].local for i in solids]
+    return np.stack(poses, axis=1).reshape(*q.shape[:-1], len(poses), 4, 4)
 
 
 def solid_count(obj: SceneObject) -> int:
@@ -310,12 +322,13 @@ def solid_count(obj: SceneObject) -> int:
 
 
 def contacts_at(around: Surroundings, pose: np.ndarray, pairs: np.ndarray, floor: np.ndarray,
-                required: float) -> Contacts:
-    """Every contact closer than `required` of the arm's solids at poses (n, solids, 4, 4):
-    with the objects, of the `pairs` checked ((n, solids, statics) bool), and with the board,
-    of the solids `floor` checked ((n, solids))."""
-    return _object_contacts(around, pose, pairs, required).joined(
-        _floor_contacts(pose, floor, required))
+                required: float, solids: np.ndarray | None = None) -> Contacts:
+    """Every contact closer than `required` of the arm's solids at poses (n, m, 4, 4), those
+    of index `solids` (m,; default all): with the objects, of the `pairs` checked ((n, m,
+    statics) bool), and with the board, of the solids `floor` checked ((n, m))."""
+    index = np.arange(len(_ROBOT)) if solids is None else np.asarray(solids)
+    return _object_contacts(around, pose, pairs, required, index).joined(
+        _floor_contacts(pose, floor, required, index))
 
 
 def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,

@@ -109,6 +109,8 @@ class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
+        # (world, cube, site) -> what the cube is let go onto there, and what it stands on
+        self.grounds: dict[tuple, tuple[float, frozenset[str], frozenset[str]]] = {}
         self.grasps = Grasps()
         self.references: dict[tuple, tuple] = {}  # (transfer key, step index) -> candidate, note
         self.reference = reference_transfers(task, arm, program)
@@ -120,13 +122,19 @@ class _Search:
     def transfer(self, objects: dict[str, SceneObject], intent: CubeGoal, site, turn: float,
                  red_after: str, action: str, tilt: float = 0.0) -> Transfer:
         cube = objects[intent.cube.name]
-        during = [o for o in objects.values() if o.name != cube.name]
-        bottom = support_height(during, site[0], site[1], self.scene.holder.floor,
-                                self.scene.holder.inner)
+        world = tuple(objects.values())
+        key = (world, cube.name, site)  # every turn and lean of a transfer stands alike
+        if key not in self.grounds:
+            during = [o for o in world if o.name != cube.name]
+            bottom = support_height(during, site[0], site[1], self.scene.holder.floor,
+                                    self.scene.holder.inner)
+            resting = cube_resting(cube, site[0], site[1], bottom, red_after)
+            self.grounds[key] = (bottom, frozenset(supports(cube, world)),
+                                 frozenset(supports(resting, during)))
+        bottom, supports_pick, supports_place = self.grounds[key]
         place = cube_resting(cube, site[0], site[1], bottom, red_after)
         return Transfer(cube.name, intent.cube.field, action, turn, cube, place, red_after,
-                        tuple(objects.values()), frozenset(supports(cube, objects.values())),
-                        frozenset(supports(place, during)), tilt)
+                        world, supports_pick, supports_place, tilt)
 
     def checked(self, transfer: Transfer, index: int) -> tuple[Checked, str]:
         key = (transfer.cube, round(transfer.turn, 6), round(transfer.tilt, 6),

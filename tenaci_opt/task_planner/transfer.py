@@ -7,6 +7,7 @@ A cube may be let go tilted by a little about the fingers' axis (`MAX_TILT`), it
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -42,7 +43,7 @@ class Transfer:
     supports_place: frozenset[str]
     tilt: float = 0.0  # rad the cube leans as it is let go (positive: as the pitch rises)
 
-    @property
+    @functools.cached_property  # the transfer never changes; its checks ask again and again
     def released(self) -> SceneObject:
         """The cube as the fingers let it go: `place` (where it comes to rest) turned by
         `tilt` about its tangential axis on the bottom edge it will land on, and raised
@@ -56,12 +57,12 @@ class Transfer:
         pose = self.place.pose @ edge @ lean @ np.linalg.inv(edge)
         return self.place.moved_to(transform((0.0, 0.0, RELEASE_GAP)) @ pose)
 
-    @property
+    @functools.cached_property
     def during(self) -> tuple[SceneObject, ...]:
         """The world while the cube is carried (without it)."""
         return tuple(o for o in self.before if o.name != self.cube)
 
-    @property
+    @functools.cached_property
     def after(self) -> tuple[SceneObject, ...]:
         """The world once the cube is let go at its place."""
         return (*self.during, self.place)

@@ -329,7 +329,8 @@ def test_the_floor_is_measured_as_fcl_measures_it(arm):
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.limits.lower_array * 0.8, arm.limits.upper_array * 0.8, (3000, 4))
     _, poses = world_of(arm, ()).world.solid_poses(q, 0.0, None)
-    mine = _floor_contacts(np.stack(poses, axis=1), floor_checked(frozenset()), 0.002).rows()
+    mine = _floor_contacts(np.stack(poses, axis=1), floor_checked(frozenset()), 0.002,
+                           np.arange(len(poses))).rows()
     everything_but_the_floor = frozenset((body, "base") for body in BODY_NAMES)
     theirs = CollisionWorld(arm, (), near=0.003).clearance(
         q, 0.0, None, everything_but_the_floor, contact_below=0.002).contacts
