@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+# The edge-pair axes (a's edge i, b's edge j) and the edges beside each, as index arrays.
+_I, _J = (a.ravel() for a in np.meshgrid(np.arange(3), np.arange(3), indexing="ij"))
+_I1, _I2, _J1, _J2 = (_I + 1) % 3, (_I + 2) % 3, (_J + 1) % 3, (_J + 2) % 3
 _PARALLEL = 1e-6  # an edges' cross product shorter than this is no axis (a face's covers it)
 # m: boxes nearer than this are touching, measured by their axes: FCL's GJK is unstable there
 # (python-fcl 0.7 aborts the process on some such pairs)
@@ -37,22 +40,18 @@ def penetration_grown(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarr
     on_b = np.einsum("...i,...ij->...j", half_a, spread) + half_b - np.abs(along_b)
     depth = np.minimum(depth, np.min(on_b, axis=-1))
     grown = np.minimum(grown, np.min(on_b + grow * spread.sum(axis=-2), axis=-1))
-    for i in range(3):
-        i1, i2 = (i + 1) % 3, (i + 2) % 3
-        for j in range(3):
-            j1, j2 = (j + 1) % 3, (j + 2) % 3
-            length = np.sqrt(np.maximum(1.0 - rotation[..., i, j] ** 2, 0.0))
-            reach_a = half_a[..., i1] * spread[..., i2, j] + half_a[..., i2] * spread[..., i1, j]
-            reach = (reach_a + half_b[..., j1] * spread[..., i, j2]
-                     + half_b[..., j2] * spread[..., i, j1])
-            gap = np.abs(offset[..., i2] * rotation[..., i1, j]
-                         - offset[..., i1] * rotation[..., i2, j])
-            axis = length > _PARALLEL
-            scale = 1.0 / np.maximum(length, _PARALLEL)
-            overlap = (reach - gap) * scale
-            depth = np.where(axis, np.minimum(depth, overlap), depth)
-            extra = grow * (spread[..., i2, j] + spread[..., i1, j]) * scale
-            grown = np.where(axis, np.minimum(grown, overlap + extra), grown)
+    # the 9 edge-pair axes at once: a's edge i with b's edge j, the other two of each beside
+    r_ij = rotation[..., _I, _J]
+    length = np.sqrt(np.maximum(1.0 - r_ij ** 2, 0.0))
+    s_i2j, s_i1j = spread[..., _I2, _J], spread[..., _I1, _J]
+    reach = (half_a[..., _I1] * s_i2j + half_a[..., _I2] * s_i1j
+             + half_b[..., _J1] * spread[..., _I, _J2] + half_b[..., _J2] * spread[..., _I, _J1])
+    gap = np.abs(offset[..., _I2] * rotation[..., _I1, _J]
+                 - offset[..., _I1] * rotation[..., _I2, _J])
+    scale = 1.0 / np.maximum(length, _PARALLEL)
+    overlap = np.where(length > _PARALLEL, (reach - gap) * scale, np.inf)
+    depth = np.minimum(depth, overlap.min(axis=-1))
+    grown = np.minimum(grown, (overlap + grow * (s_i2j + s_i1j) * scale).min(axis=-1))
     return depth, grown
 
 
