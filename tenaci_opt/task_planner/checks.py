@@ -298,6 +298,55 @@ def cube_path_miss(transfer: Transfer, grasps: Grasps) -> Miss | None:
     return max(misses, key=lambda m: m.shortfall, default=None)
 
 
+def _grasp_misses(transfer: Transfer, pool: Pool, grasps: Grasps, screen: bool
+                  ) -> tuple[dict[int, Miss], dict[int, Miss]] | None:
+    """The misses of the pool's grasps by candidate index, the prescreen's (bounds) and the
+    full checks' (exact), when what the grasps learnt already rules out every candidate;
+    None when some grasp is clear or not yet checked."""
+    screens = grasps.screens_of(transfer, pool.table) if screen else {}
+    verdicts = grasps.verdicts_of(transfer, pool.table)
+    bounds, exact = {}, {}
+    for i, row in enumerate(pool.rows):
+        if (miss := screens.get(int(row))) is not None:
+            bounds[i] = miss
+        elif (verdict := verdicts.get(int(row))) is not None and verdict.miss is not None:
+            exact[i] = verdict.miss
+        else:
+            return None
+    return bounds, exact
+
+
+def _failed_grasps(arm: Arm, transfer: Transfer, pool: Pool, grasps: Grasps, screen: bool
+                   ) -> Checked | None:
+    """A transfer every one of whose grasps, and those of the finer search about its nearest
+    misses, earlier transfers of the cube from the same world found touching: its result
+    without a check of its own. None when some grasp is clear or unknown. (A cube taken
+    alike for every site, most free sites tried for one rotation fail so.)"""
+    known = _grasp_misses(transfer, pool, grasps, screen)
+    if known is None:
+        return None
+    bounds, exact = list(known[0].values()), list(known[1].values())
+    tried = len(pool)
+    # the finer search starts from the near misses in the order `clear_candidates` meets
+    # them: the prescreen's, then the full checks'
+    near = sorted([(miss.shortfall, pool.candidate(i)) for misses in known
+                   for i, miss in misses.items() if miss.shortfall < REFINE],
+                  key=lambda item: item[0])
+    if near:
+        refined = enumerate_candidates(arm, transfer, grasps.table_around([c for _, c in near]))
+        if len(refined):
+            more = _grasp_misses(transfer, refined, grasps, screen)
+            if more is None:
+                return None
+            bounds += more[0].values()
+            exact += more[1].values()
+            tried += len(refined)
+    nearest = min(exact, key=lambda m: m.shortfall, default=None)
+    bound = min(bounds, key=lambda m: m.shortfall, default=None)
+    is_exact = bound is None or (nearest is not None and nearest.shortfall <= bound.shortfall)
+    return Checked((), nearest if is_exact else bound, tried, None, False, is_exact)
+
+
 def clear_candidates(arm: Arm, transfer: Transfer,
                      extra: Sequence[tuple[Candidate, np.ndarray, np.ndarray]] = (),
                      grasps: Grasps | None = None, screen: bool = True) -> Checked:
@@ -310,6 +359,8 @@ def clear_candidates(arm: Arm, transfer: Transfer,
     pool = enumerate_candidates(arm, transfer)
     if not len(pool) and not extra:
         return Checked((), None, 0)
+    if not extra and (known := _failed_grasps(arm, transfer, pool, grasps, screen)) is not None:
+        return known
     cube_miss = cube_path_miss(transfer, grasps)
     if cube_miss is not None:
         return Checked((), cube_miss, 0)
