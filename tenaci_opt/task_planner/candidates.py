@@ -131,6 +131,18 @@ def _releasable(table: GripTable, turn: float) -> np.ndarray:
                           & fingers_above_bottom(place_pitch, table.along, table.up))
 
 
+def grasps_for(arm: Arm, transfer: Transfer, table: GripTable | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The grips of `table` (default: the whole `grip_table`) that `transfer`'s turn and lean
+    leave a release pitch for and that reach its pick, wherever it goes: their rows and the
+    legs above the grasp (n, heights, 4)."""
+    table = table or grip_table(*PITCH_RANGE, PITCH_STEP)
+    rows = _releasable(table, round(transfer.turn + transfer.tilt, 9))
+    legs = _grasps(arm, tuple(np.round(transfer.pick.position, 9)), table)[1][rows]
+    reach = np.all(np.isfinite(legs), axis=(1, 2))
+    return rows[reach], legs[reach]
+
+
 def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None = None) -> Pool:
     """Every reachable candidate of the grips in `table` (default: the whole `grip_table`),
     in order of the bound of its own time."""

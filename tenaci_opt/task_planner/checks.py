@@ -22,10 +22,13 @@ from ..world.self_collision import elbow_fold_limit
 from .candidates import (
     LEG_HEIGHTS,
     NEAR_MISSES,
+    PITCH_RANGE,
+    PITCH_STEP,
     Candidate,
     Pool,
     around,
     enumerate_candidates,
+    grasps_for,
 )
 from .contacts import (
     AT_STOP,
@@ -45,7 +48,7 @@ from .contacts import (
     world_of,
 )
 from .estimate import rest_to_rest
-from .grip import GripTable
+from .grip import Grip, GripTable, grip_table
 from .transfer import Transfer
 
 BATCH = 8  # candidates checked at once (then twice as many, and so on)
@@ -345,6 +348,44 @@ def _failed_grasps(arm: Arm, transfer: Transfer, pool: Pool, grasps: Grasps, scr
     bound = min(bounds, key=lambda m: m.shortfall, default=None)
     is_exact = bound is None or (nearest is not None and nearest.shortfall <= bound.shortfall)
     return Checked((), nearest if is_exact else bound, tried, None, False, is_exact)
+
+
+def any_grasp_clear(arm: Arm, transfer: Transfer, grasps: Grasps) -> bool:
+    """Whether any grasp that `transfer`'s turn and lean allow is clear where the cube stands,
+    whatever the release: among every grip that reaches it, then the finer ones about the
+    nearest misses. When none is, no site can take the cube so. What is learnt is kept."""
+    checks = grasps.checks_of(arm, transfer)
+    near: list[tuple[float, Candidate]] = []
+    for table in (grip_table(*PITCH_RANGE, PITCH_STEP), None):
+        if table is None:  # the finer grips about the nearest misses
+            if not near:
+                return False
+            near.sort(key=lambda item: item[0])
+            table = grasps.table_around([c for _, c in near])
+        rows, legs = grasps_for(arm, transfer, table)
+        screens = grasps.screens_of(transfer, table)
+        fresh = [i for i, row in enumerate(rows) if int(row) not in screens]
+        screens.update({int(rows[i]): miss for i, miss in zip(
+            fresh, prescreen(checks, legs[fresh]), strict=True)})
+        verdicts = grasps.verdicts_of(transfer, table)
+        todo = [i for i, row in enumerate(rows)
+                if screens[int(row)] is None and int(row) not in verdicts]
+        verdicts.update({int(rows[i]): verdict for i, verdict in zip(
+            todo, check(checks, legs[todo]), strict=True)})
+        for i, row in enumerate(rows):
+            miss = screens[int(row)] or verdicts[int(row)].miss
+            if miss is None:
+                return True
+            if miss.shortfall < REFINE:
+                near.append((miss.shortfall, _grip_candidate(table, int(row), legs[i])))
+    return False
+
+
+def _grip_candidate(table: GripTable, row: int, legs: np.ndarray) -> Candidate:
+    """A grasp of `table` as a candidate to search about (its release not worked out)."""
+    return Candidate(float(table.pitch[row]), float(table.pitch[row]),
+                     Grip(float(table.along[row]), float(table.up[row])), np.zeros(4),
+                     np.zeros(4), legs[0], legs[0], 0.0, float(table.cover[row]))
 
 
 def clear_candidates(arm: Arm, transfer: Transfer,

@@ -30,7 +30,7 @@ from ..world.replay import supports
 from ..world.scene import Scene, SceneObject
 from ..world.world_state import support_height
 from .candidates import Candidate
-from .checks import Checked, Grasps, clear_candidates
+from .checks import Checked, Grasps, any_grasp_clear, clear_candidates
 from .placement import reference_candidate, reference_transfers
 from .ranking import Step, ranked
 from .sites import free_sites
@@ -243,10 +243,14 @@ class _Search:
             sites += [(site, "rotate at a free site") for site in
                       free_sites(self.arm, self.scene, objects.values(), self.reserved, here,
                                  intent.finish)]
-            for site, action in sites:
+            for j, (site, action) in enumerate(sites):
                 done = attempt(objects, site, TURN[sequence[k]], red_after, action, steps)
                 if done is not None and (found := extend(done[0], k + 1, done[1], moved)):
                     return found
+                if j == 0 and not any(any_grasp_clear(self.arm, self.transfer(
+                        objects, intent, site, TURN[sequence[k]], red_after, action, tilt),
+                        self.grasps) for tilt in TILTS):
+                    break  # the cube cannot be taken for this turn where it stands
             if relocate and k == 0 and not moved:
                 for site, _ in sites[1:]:
                     done = attempt(objects, site, 0.0, objects[name].red, "move to a free site",
