@@ -519,6 +519,41 @@ def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm, tmp_path):
     assert len(shared.verdicts) == 1 and compared >= 3
 
 
+def test_a_grasp_nothing_can_take_where_the_cube_stands_fails_at_every_site(arm):
+    """The search skips the free sites of a rotation whose grasps `any_grasp_clear` finds all
+    touching where the cube stands (2b's cubes in their holders): checked on their own, the
+    transfers to each of those sites have nothing clear, and where it finds a grasp clear,
+    some site or the cube's own place takes it."""
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.checks import Grasps, any_grasp_clear, clear_candidates
+    from tenaci_opt.task_planner.search import TILTS, _Search
+    from tenaci_opt.task_planner.sites import free_sites
+    from tenaci_opt.task_planner.transfer import TURN
+
+    task = load_task(REPO / "tasks" / "2b-demo-day.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    objects = {o.name: o for o in scene.objects}
+    outcomes = set()
+    for intent in task_goals(task):
+        here = tuple(float(v) for v in objects[intent.cube.name].position[:2])
+        sites = [here, *free_sites(arm, scene, objects.values(), search.reserved, here,
+                                   intent.finish)]
+        for rotation, turn in TURN.items():
+            red = FACE_AFTER[rotation][objects[intent.cube.name].red]
+            for tilt in TILTS:
+                taken = any_grasp_clear(arm, search.transfer(objects, intent, here, turn, red,
+                                                             "rotate", tilt), Grasps())
+                found = [bool(clear_candidates(arm, search.transfer(
+                    objects, intent, site, turn, red, "rotate", tilt), (), Grasps()).clear)
+                    for site in sites]
+                if not taken:
+                    assert not any(found), (intent.cube.name, rotation, tilt)
+                outcomes.add((taken, any(found)))
+    assert (False, False) in outcomes and (True, True) in outcomes
+
+
 def test_a_cube_resting_on_the_board_does_not_touch_it_deeper_than_it_is(arm):
     """FCL reports a box resting face down on the board's slab as more than a metre deep in
     it; the carried cube's check measures the board as a plane: a cube standing on it, at any
