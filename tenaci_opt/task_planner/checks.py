@@ -16,7 +16,7 @@ from ..core.shapes import transform
 from ..robot.arm import Arm
 from ..robot.collision_bodies import opening_touching
 from ..robot.dh import OPENMANIPULATOR_X_DH
-from ..world.collision import CONTACT_TOLERANCE
+from ..world.collision import CONTACT_TOLERANCE, FLOOR
 from ..world.scene import CUBE_SIZE, SceneObject
 from ..world.self_collision import elbow_fold_limit
 from .candidates import (
@@ -98,6 +98,7 @@ class EndChecks:
     # (phases, arm solids, statics + 1) bool: the pairs each phase allows to touch, the board
     # last (a contact's `ON_THE_BOARD` index)
     allowed: np.ndarray
+    on_the_board: bool  # the cube stands on the bare board at this end
 
 
 def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
@@ -136,7 +137,7 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     floor = np.tile(floor_checked(frozenset()), (len(checks), 1))
     allowed_by_phase = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor,
-                     allowed_by_phase)
+                     allowed_by_phase, supports == {FLOOR.name})
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,11 @@ def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
     it stands in or on, the pairs that rule out most candidates, measured for all of them at
     once. A miss there is a miss of `check`'s first phase, so only the others need `check`."""
     n = legs.shape[0]
+    # on the bare board there is nothing for it to find: the grips keep the fingers above the
+    # cube's bottom (`grip.fingers_above_bottom`), their pads on its faces, and the board is
+    # measured in full
+    if checks.on_the_board:
+        return [None] * n
     phase = checks.phases[0]
     held = {obj for _, obj in phase.allowed}
     fingers = np.flatnonzero(finger_solids())
