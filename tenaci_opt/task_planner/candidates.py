@@ -148,14 +148,12 @@ def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None =
     in order of the bound of its own time."""
     table = table or grip_table(*PITCH_RANGE, PITCH_STEP)
     turn = transfer.turn + transfer.tilt
-    rows = _releasable(table, round(turn, 9))
+    rows, legs_pick = grasps_for(arm, transfer, table)  # the release's IK only where they reach
+    picks = _grasps(arm, tuple(np.round(transfer.pick.position, 9)), table)[0][rows]
     pitch, along, up = table.pitch[rows], table.along[rows], table.up[rows]
-    picks, legs_pick = _grasps(arm, tuple(np.round(transfer.pick.position, 9)), table)
-    picks, legs_pick = picks[rows], legs_pick[rows]
     places = _tool_poses(transfer.released.position, pitch + turn, along, up)
     legs_place = legs_above(arm, places).swapaxes(0, 1)
-    ok = np.all(np.isfinite(legs_pick), axis=(1, 2)) & np.all(np.isfinite(legs_place),
-                                                               axis=(1, 2))
+    ok = np.all(np.isfinite(legs_place), axis=(1, 2))
     bound = travel_bound(arm.limits, legs_pick[:, 0], legs_place[:, 0])
     cover = table.cover[rows]
     order = np.flatnonzero(ok)[np.lexsort((-cover[ok], np.round(bound[ok], 3)))]
