@@ -7,7 +7,7 @@ import pytest
 from tenaci_opt.core.shapes import Primitive, translation
 from tenaci_opt.robot.collision_bodies import body_frames
 from tenaci_opt.robot.meshes import load_robotis_meshes
-from tenaci_opt.task_planner.checks import _folded
+from tenaci_opt.task_planner.end_checks import _folded
 from tenaci_opt.world.collision import Attachment
 from tenaci_opt.world.scene import SceneObject
 from tenaci_opt.world.self_collision import (
