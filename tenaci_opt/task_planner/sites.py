@@ -49,13 +49,7 @@ def free_sites(arm: Arm, scene: Scene, objects, reserved, near: tuple[float, flo
     """Up to NEAREST free grid cells, ordered by the detour through them from `near` to
     `towards`; `reserved` (x, y) sites (other cubes' starts and finishes) are kept clear."""
     cells, both = _grid_cells(arm, tuple(scene.board_x), tuple(scene.board_y))
-    keep = np.ones(len(cells), dtype=bool)
-    for obj in objects:
-        if obj.kind == "base":
-            continue
-        lo, hi = obj.aabb()
-        gap = np.maximum(np.maximum(lo[:2] - cells, cells - hi[:2]), 0.0)
-        keep &= np.linalg.norm(gap, axis=1) >= ROOM
+    keep = _nearest_object(cells, objects) >= ROOM
     for x, y in reserved:
         keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= ROOM + 0.0145
     cells, both = cells[keep], both[keep]
@@ -81,11 +75,17 @@ def _corridor_blocked(cells: np.ndarray, objects) -> np.ndarray:
     inward = -cells / radius[:, None]
     steps = np.arange(CORRIDOR[0], CORRIDOR[1] + 1e-9, 0.01)
     points = cells[:, None, :] + steps[None, :, None] * inward[:, None, :]  # (n, steps, 2)
-    blocked = np.zeros(len(cells), dtype=bool)
+    return np.asarray((_nearest_object(points, objects) < CORRIDOR_HALF_WIDTH).any(axis=1))
+
+
+def _nearest_object(points: np.ndarray, objects) -> np.ndarray:
+    """(...,) how far each point (..., 2) on the board is from the nearest object's box, seen
+    from above (the robot's base left out)."""
+    nearest = np.full(points.shape[:-1], np.inf)
     for obj in objects:
         if obj.kind == "base":
             continue
         lo, hi = obj.aabb()
         gap = np.maximum(np.maximum(lo[:2] - points, points - hi[:2]), 0.0)
-        blocked |= (np.linalg.norm(gap, axis=-1) < CORRIDOR_HALF_WIDTH).any(axis=1)
-    return blocked
+        nearest = np.minimum(nearest, np.linalg.norm(gap, axis=-1))
+    return nearest
