@@ -20,7 +20,6 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,6 +51,7 @@ from .errors import (
 from .gripper_watch import DONE, MISSED, GripperWatch
 from .port import open_port
 from .preflight import check_plan
+from .recent_goals import RecentGoals
 from .run_log import RunLogWriter
 from .servo_bus import BusState, ServoBus
 from .settings import ExecutorSettings
@@ -74,7 +74,6 @@ class _Segment:
 
 log = logging.getLogger(__name__)
 STILL_RAD = 1e-7  # goals closer than this from one cycle to the next are a hold
-EXPECTED_MARGIN_S = 0.1  # goals kept beyond the lead time, for reads that come late
 COMPENSATION_RAMP_S = 0.3  # the compensation eased in from the rest at the start
 
 
@@ -184,10 +183,7 @@ class Executor:
                         started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                         present=q_present.round(6).tolist())
         self._stats = _RunStats()
-        # (time, goals) written over the last lead time and a little more: what the tracking
-        # check interpolates, every read (400 entries cost 0.1 ms a read, 17 0.02 ms); kept
-        # by time, not by count, as late cycles go out back to back
-        self._expected = deque([(self._now(), q_present)])
+        self._expected = RecentGoals(self._now(), q_present, self.stream_settings.lead_time)
         self._last = (q_present, np.zeros(4), np.zeros(4))  # commanded state, for braking
         fault = None
         restore = self._catch_signals()
@@ -397,7 +393,7 @@ class Executor:
             write_s = time.monotonic() - written
             self._stats.cycles += 1
             self._stats.written.setdefault(segment.name, [written, written])[1] = written
-            self._remember(written - self.t0, goals[k])
+            self._expected.add(written - self.t0, goals[k])
             self._last = (goal, stream.velocity[k], stream.acceleration[k])
             record = {"k": self._stats.cycles, "phase": segment.name,
                       "t": round(written - self.t0, 6), "goal": goal.round(6).tolist(),
@@ -483,7 +479,7 @@ class Executor:
             return
         # anywhere between where the model puts the arm (the goals a lead time ago) and the
         # goal just commanded is on track: a servo faster than the model is no fault
-        low, high = self._goals_between(t_read - self.stream_settings.lead_time, t_read)
+        low, high = self._expected.between(t_read - self.stream_settings.lead_time, t_read)
         error = np.maximum(np.maximum(low - q, q - high), 0.0)
         j = int(np.argmax(error))
         if error[j] > self._stats.worst:
@@ -495,22 +491,6 @@ class Executor:
                                     f"from where it should be (bound "
                                     f"{self.settings.max_tracking_error} rad): blocked, "
                                     "overloaded or slipping?")
-
-    def _remember(self, t: float, goals: np.ndarray):
-        self._expected.append((t, goals))
-        horizon = t - self.stream_settings.lead_time - EXPECTED_MARGIN_S
-        while len(self._expected) > 2 and self._expected[1][0] < horizon:
-            self._expected.popleft()
-
-    def _goals_between(self, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
-        """Per joint, the least and the greatest goal commanded from `start` to `end`."""
-        times = np.array([e[0] for e in self._expected])
-        values = np.array([e[1] for e in self._expected])
-        ends = np.array([[np.interp(t, times, values[:, j]) for j in range(4)]
-                         for t in (start, end)])
-        inside = values[(times > start) & (times < end)]
-        every = np.vstack([ends, inside])
-        return every.min(axis=0), every.max(axis=0)
 
     def _progress(self, name: str, total: int):
         from tqdm import tqdm
