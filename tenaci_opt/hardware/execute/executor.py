@@ -55,7 +55,7 @@ from .recent_goals import RecentGoals
 from .run_log import RunLogWriter
 from .servo_bus import BusState, ServoBus
 from .settings import ExecutorSettings
-from .summary import RunSummary
+from .summary import RunStats, RunSummary
 
 
 @dataclass
@@ -82,18 +82,6 @@ class _Stop(Exception):
 
     def __init__(self, kind: str, message: str, servo: int | None = None):
         self.kind, self.message, self.servo = kind, message, servo
-
-
-@dataclass
-class _RunStats:
-    """What a run counts as it goes, for its summary."""
-
-    jitter: list[float] = field(default_factory=list)  # s each write came after its time
-    worst: float = 0.0  # rad: the worst tracking error read
-    worst_servo: int | None = None
-    reads: int = 0
-    cycles: int = 0
-    written: dict[str, list[float]] = field(default_factory=dict)  # segment: first, last
 
 
 class Executor:
@@ -182,7 +170,7 @@ class Executor:
                         dry_run=s.dry_run, read_every=self.budget.read_every,
                         started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                         present=q_present.round(6).tolist())
-        self._stats = _RunStats()
+        self._stats = RunStats()
         self._expected = RecentGoals(self._now(), q_present, self.stream_settings.lead_time)
         self._last = (q_present, np.zeros(4), np.zeros(4))  # commanded state, for braking
         fault = None
@@ -566,23 +554,9 @@ class Executor:
         self.log.event(self._now(), "final", present=q.round(6).tolist())
         return float(np.max(np.abs(q - streamed.command.goals[-1])))
 
-    def _plan_seconds(self) -> float | None:
-        """s from the plan's first goal written to its last, and the period that one takes:
-        the whole task as the arm runs it (it trails its goals alike at both ends)."""
-        span = self._stats.written.get("plan")
-        return None if span is None else span[1] - span[0] + self.settings.period
-
     def _summary(self, fault: _Stop | None, final: float | None) -> RunSummary:
-        jitter = np.abs(np.array(self._stats.jitter or [0.0])) * 1000
-        return RunSummary(
-            completed=fault is None, log_path=self.log_path, duration_s=self._now(),
-            cycles=self._stats.cycles, reads=self._stats.reads,
-            worst_tracking_rad=self._stats.worst,
-            worst_tracking_servo=self._stats.worst_servo,
-            jitter_p50_ms=float(np.percentile(jitter, 50)),
-            jitter_p99_ms=float(np.percentile(jitter, 99)),
-            late_cycles=int(np.sum(jitter > 500 * self.settings.period)),
+        return self._stats.summary(
+            log_path=self.log_path, duration_s=self._now(), period=self.settings.period,
             retries=self.retry_count, final_error_rad=final, events=tuple(self.events),
-            plan_s=self._plan_seconds(),
-            fault=None if fault is None else fault.message,
-            fault_kind=None if fault is None else fault.kind, dry_run=self.settings.dry_run)
+            fault=None if fault is None else (fault.kind, fault.message),
+            dry_run=self.settings.dry_run)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -45,3 +47,38 @@ class RunSummary:
             text.append(f"fault: {self.fault}")
         text.append(f"log: {self.log_path}")
         return text
+
+
+@dataclass
+class RunStats:
+    """What a run counts as it goes, for its summary."""
+
+    jitter: list[float] = field(default_factory=list)  # s each write came after its time
+    worst: float = 0.0  # rad: the worst tracking error read
+    worst_servo: int | None = None
+    reads: int = 0
+    cycles: int = 0
+    written: dict[str, list[float]] = field(default_factory=dict)  # segment: first, last
+
+    def plan_seconds(self, period: float) -> float | None:
+        """s from the plan's first goal written to its last, and the period that one takes:
+        the whole task as the arm runs it (it trails its goals alike at both ends)."""
+        span = self.written.get("plan")
+        return None if span is None else span[1] - span[0] + period
+
+    def summary(self, log_path: Path, duration_s: float, period: float, retries: int,
+                final_error_rad: float | None, events: tuple[str, ...],
+                fault: tuple[str, str] | None, dry_run: bool) -> RunSummary:
+        """The run's summary; `fault` is (kind, message) when it stopped on one."""
+        jitter = np.abs(np.array(self.jitter or [0.0])) * 1000
+        return RunSummary(
+            completed=fault is None, log_path=log_path, duration_s=duration_s,
+            cycles=self.cycles, reads=self.reads, worst_tracking_rad=self.worst,
+            worst_tracking_servo=self.worst_servo,
+            jitter_p50_ms=float(np.percentile(jitter, 50)),
+            jitter_p99_ms=float(np.percentile(jitter, 99)),
+            late_cycles=int(np.sum(jitter > 500 * period)), retries=retries,
+            final_error_rad=final_error_rad, events=events,
+            plan_s=self.plan_seconds(period),
+            fault=None if fault is None else fault[1],
+            fault_kind=None if fault is None else fault[0], dry_run=dry_run)
