@@ -23,7 +23,8 @@ def penetration(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
     """(...,) how deep box a (centre (..., 3), axes as columns (..., 3, 3), half extents
     (..., 3)) and box b overlap (m); negative where an axis parts them (by at least that
     much: a lower bound of their distance, not the distance). Broadcasts over `...`."""
-    return penetration_grown(centre_a, axes_a, half_a, centre_b, axes_b, half_b, 0.0)[0]
+    families = _overlaps(centre_a, axes_a, half_a, centre_b, axes_b, half_b)
+    return np.minimum.reduce([overlap.min(axis=-1) for overlap, _ in families])
 
 
 def penetration_grown(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
@@ -31,15 +32,24 @@ def penetration_grown(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarr
                       grow: float) -> tuple[np.ndarray, np.ndarray]:
     """(depth, grown): `penetration` of the two boxes, and of the two with box a's half
     extents grown by `grow` (m), in one pass: each axis's overlap is linear in a's extents."""
+    families = _overlaps(centre_a, axes_a, half_a, centre_b, axes_b, half_b)
+    return (np.minimum.reduce([overlap.min(axis=-1) for overlap, _ in families]),
+            np.minimum.reduce([(overlap + grow * rate).min(axis=-1)
+                               for overlap, rate in families]))
+
+
+def _overlaps(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
+              centre_b: np.ndarray, axes_b: np.ndarray, half_b: np.ndarray
+              ) -> list[tuple[np.ndarray, np.ndarray | float]]:
+    """Per family of axes (a's faces, b's faces, the 9 edge pairs): the two boxes'
+    projections' overlap on each axis (..., k), and how fast it grows with a's half extents
+    (per m of them; an edge pair that is no axis overlaps without end)."""
     rotation = np.swapaxes(axes_a, -1, -2) @ axes_b  # b's axes in a's frame
     spread = np.abs(rotation)
     offset = np.einsum("...ji,...j->...i", axes_a, centre_b - centre_a)  # in a's frame
     on_a = half_a + np.einsum("...ij,...j->...i", spread, half_b) - np.abs(offset)
-    depth, grown = np.min(on_a, axis=-1), np.min(on_a + grow, axis=-1)
     along_b = np.einsum("...i,...ij->...j", offset, rotation)
     on_b = np.einsum("...i,...ij->...j", half_a, spread) + half_b - np.abs(along_b)
-    depth = np.minimum(depth, np.min(on_b, axis=-1))
-    grown = np.minimum(grown, np.min(on_b + grow * spread.sum(axis=-2), axis=-1))
     # the 9 edge-pair axes at once: a's edge i with b's edge j, the other two of each beside
     r_ij = rotation[..., _I, _J]
     length = np.sqrt(np.maximum(1.0 - r_ij ** 2, 0.0))
@@ -49,10 +59,8 @@ def penetration_grown(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarr
     gap = np.abs(offset[..., _I2] * rotation[..., _I1, _J]
                  - offset[..., _I1] * rotation[..., _I2, _J])
     scale = 1.0 / np.maximum(length, _PARALLEL)
-    overlap = np.where(length > _PARALLEL, (reach - gap) * scale, np.inf)
-    depth = np.minimum(depth, overlap.min(axis=-1))
-    grown = np.minimum(grown, (overlap + grow * (s_i2j + s_i1j) * scale).min(axis=-1))
-    return depth, grown
+    edges = np.where(length > _PARALLEL, (reach - gap) * scale, np.inf)
+    return [(on_a, 1.0), (on_b, spread.sum(axis=-2)), (edges, (s_i2j + s_i1j) * scale)]
 
 
 def separated(centre_a: np.ndarray, axes_a: np.ndarray, half_a: np.ndarray,
