@@ -85,6 +85,16 @@ class Grasps:
     def screens_of(self, transfer: Transfer, table) -> dict[int, Miss | None]:
         return self.screens.setdefault((transfer.pick, tuple(transfer.before), table), {})
 
+    def screened(self, arm: Arm, transfer: Transfer, table, rows: np.ndarray,
+                 legs: np.ndarray) -> dict[int, Miss | None]:
+        """The prescreen's miss of each grasp by grip row (`rows` of `table`, their legs at
+        the pick), those not known yet screened now."""
+        known = self.screens_of(transfer, table)
+        fresh = [i for i, row in enumerate(rows) if int(row) not in known]
+        known.update({int(rows[i]): miss for i, miss in zip(
+            fresh, prescreen(self.checks_of(arm, transfer), legs[fresh]), strict=True)})
+        return known
+
     def lift_miss(self, transfer: Transfer) -> Miss | None:
         key = (transfer.pick, tuple(transfer.before))
         if key not in self.lifts:
@@ -194,10 +204,7 @@ def any_grasp_clear(arm: Arm, transfer: Transfer, grasps: Grasps) -> bool:
             near.sort(key=lambda item: item[0])
             table = grasps.table_around([c for _, c in near])
         rows, legs = grasps_for(arm, transfer, table)
-        screens = grasps.screens_of(transfer, table)
-        fresh = [i for i, row in enumerate(rows) if int(row) not in screens]
-        screens.update({int(rows[i]): miss for i, miss in zip(
-            fresh, prescreen(checks, legs[fresh]), strict=True)})
+        screens = grasps.screened(arm, transfer, table, rows, legs)
         verdicts = grasps.verdicts_of(transfer, table)
         todo = [i for i, row in enumerate(rows)
                 if screens[int(row)] is None and int(row) not in verdicts]
@@ -261,10 +268,7 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         and the prescreen's misses of the others (each a bound of its own)."""
         if not screen:
             return np.arange(len(pool)), []
-        known = grasps.screens_of(transfer, pool.table)
-        fresh = [i for i in range(len(pool)) if int(pool.rows[i]) not in known]
-        known.update({int(pool.rows[i]): miss for i, miss in zip(
-            fresh, prescreen(pick_checks, pool.legs_pick[fresh]), strict=True)})
+        known = grasps.screened(arm, transfer, pool.table, pool.rows, pool.legs_pick)
         misses = {i: miss for i in range(len(pool))
                   if (miss := known[int(pool.rows[i])]) is not None}
         # a grasp already checked in full and failed needs no release screened: its own miss
