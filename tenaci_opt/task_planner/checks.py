@@ -30,7 +30,7 @@ from .contacts import (
     Miss,
     object_miss,
 )
-from .end_checks import EndChecks, Verdict, check, cube_lifted, phases, prescreen
+from .end_checks import EndChecks, Screens, Verdict, check, cube_lifted, phases
 from .estimate import rest_to_rest
 from .grip import Grip, GripTable, grip_table
 from .transfer import Transfer
@@ -65,6 +65,7 @@ class Grasps:
     # finer grips about a transfer's nearest misses, by those misses' grips: transfers of one
     # cube that miss alike share the table, and so what is learnt of its grasps
     refined: dict[tuple, GripTable] = field(default_factory=dict)
+    shapes: Screens = field(default_factory=Screens)  # the prescreen's, at either end
 
     def table_around(self, candidates: list[Candidate]) -> GripTable:
         key = tuple((round(c.pitch_pick, 9), round(c.grip.along, 9), round(c.grip.up, 9))
@@ -91,8 +92,8 @@ class Grasps:
         the pick), those not known yet screened now."""
         known = self.screens_of(transfer, table)
         fresh = [i for i, row in enumerate(rows) if int(row) not in known]
-        known.update({int(rows[i]): miss for i, miss in zip(
-            fresh, prescreen(self.checks_of(arm, transfer), legs[fresh]), strict=True)})
+        known.update({int(rows[i]): miss for i, miss in zip(fresh, self.shapes.of(
+            self.checks_of(arm, transfer), table, 0.0, rows[fresh], legs[fresh]), strict=True)})
         return known
 
     def lift_miss(self, transfer: Transfer) -> Miss | None:
@@ -277,7 +278,8 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         alive = [i for i in range(len(pool)) if i not in misses and not (
             (verdict := checked.get(int(pool.rows[i]))) is not None and verdict.miss is not None)]
         misses.update({i: miss for i, miss in zip(
-            alive, prescreen(place_checks, pool.legs_place[alive]), strict=True)
+            alive, grasps.shapes.of(place_checks, pool.table, pool.turn, pool.rows[alive],
+                                    pool.legs_place[alive]), strict=True)
             if miss is not None})
         # near enough to search about, as a full check's near misses are
         near_misses.extend((miss.shortfall, pool.candidate(i)) for i, miss in misses.items()

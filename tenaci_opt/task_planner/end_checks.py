@@ -1,12 +1,14 @@
 """The checks of one end of a transfer (the grasp or the release) for a whole array of
 candidates at once, on the verification's geometry: the fingers holding the cube at the stop,
 along the vertical leg with it, then opening and open (`phases`, `check`), and the quick
-screen of the fingers against the cube and what it stands in (`prescreen`).
+screen of the fingers against the cube and what it stands in (`prescreen`), kept for every
+end where those stand alike about the cube (`Screens`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -69,6 +71,10 @@ class EndChecks:
     # last (a contact's `ON_THE_BOARD` index)
     allowed: np.ndarray
     on_the_board: bool  # the cube stands on the bare board at this end
+    # what the prescreen measures, the cube and what it stands in or on, as seen from the
+    # cube's centre facing away from the base (`held_shape`), and their names in that order
+    held_shape: tuple
+    held_names: tuple[str, ...]
 
 
 def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
@@ -106,8 +112,22 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     pairs = present[:, None, :] & checked_pairs(world.owners, frozenset())[None]
     floor = np.tile(floor_checked(frozenset()), (len(checks), 1))
     allowed_by_phase = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
+    shape, held_names = held_shape(at_stop, {transfer.cube, *supports}, cube.position)
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor,
-                     allowed_by_phase, supports == {FLOOR.name})
+                     allowed_by_phase, supports == {FLOOR.name}, shape, held_names)
+
+
+def held_shape(objects, names: set[str], centre: np.ndarray
+               ) -> tuple[tuple, tuple[str, ...]]:
+    """The solids of the `objects` named `names`, placed in the frame at the cube's `centre`
+    that faces away from the base, as a key; and their names in the key's order. Every grip
+    puts the fingers alike in that frame, so ends with equal keys prescreen alike."""
+    seen_from = np.linalg.inv(transform(centre, math.atan2(centre[1], centre[0])))
+    parts = sorted((tuple((p.kind, p.size, tuple(np.round(seen_from @ o.pose @ p.pose, 9)[:3]
+                                                  .ravel()))
+                          for p in o.primitives), o.name)
+                   for o in objects if o.name in names)
+    return tuple(shape for shape, _ in parts), tuple(name for _, name in parts)
 
 
 @dataclass(frozen=True)
@@ -156,6 +176,29 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
         first.setdefault(k, (-1, miss))
     return [Verdict(first[c][1], False) if c in first else Verdict(None, not tight[c])
             for c in range(n)]
+
+
+@dataclass
+class Screens:
+    """The prescreen's misses kept by what they depend on alone: the held solids as the
+    fingers meet them (`EndChecks.held_shape`), the grip table, the pitch added to its rows
+    (a release's turn and lean) and the row. Cubes in like holders, or on like supports,
+    share them. A miss is kept as (finger, the held solid's place in the key, distance)."""
+
+    kept: dict[tuple, dict[int, tuple[str, int, float] | None]] = field(default_factory=dict)
+
+    def of(self, checks: EndChecks, table, added_pitch: float, rows: np.ndarray,
+           legs: np.ndarray) -> list[Miss | None]:
+        """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
+        kept = self.kept.setdefault((checks.held_shape, table, round(added_pitch, 9)), {})
+        fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
+        for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):
+            kept[int(rows[i])] = None if miss is None else (
+                miss.body, checks.held_names.index(miss.obj), miss.distance)
+        where = checks.phases[0].where
+        return [None if (found := kept[int(row)]) is None else
+                Miss(found[0], checks.held_names[found[1]], found[2], -CONTACT_TOLERANCE, where)
+                for row in rows]
 
 
 def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:

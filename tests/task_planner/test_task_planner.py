@@ -519,6 +519,38 @@ def test_what_the_grasps_learn_is_what_checking_afresh_finds(arm, tmp_path):
     assert len(shared.verdicts) == 1 and compared >= 3
 
 
+def test_cubes_in_like_holders_share_the_prescreen_and_it_is_what_each_finds(arm):
+    """The prescreen's misses kept by the held solids' shape serve every cube of 2b-demo-day
+    in its holder: one entry for the three grasps, and each cube's misses (the object by its
+    own name, the depth) are those its own prescreen finds. Which finger is named may differ
+    where both are as deep: the holder is symmetric about the gripper's plane."""
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.candidates import enumerate_candidates
+    from tenaci_opt.task_planner.end_checks import Screens, phases, prescreen
+    from tenaci_opt.task_planner.search import _Search
+
+    task = load_task(REPO / "tasks" / "2b-demo-day.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    objects = {o.name: o for o in scene.objects}
+    shared, ruled_out = Screens(), 0
+    for intent in task_goals(task):
+        here = tuple(float(v) for v in objects[intent.cube.name].position[:2])
+        transfer = search.transfer(objects, intent, here, math.pi / 2,
+                                   objects[intent.cube.name].red, "rotate")
+        pool, checks = enumerate_candidates(arm, transfer), phases(arm, transfer, "pick")
+        kept = shared.of(checks, pool.table, 0.0, pool.rows, pool.legs_pick)
+        own = prescreen(checks, pool.legs_pick)
+        assert [(m.obj, round(m.distance, 9)) if m else None for m in kept] == [
+            (m.obj, round(m.distance, 9)) if m else None for m in own]
+        assert {m.body for m in kept if m} <= {"finger_left", "finger_right"}
+        holder = f"holder at {intent.cube.name} start"
+        assert {m.obj for m in own if m} <= {intent.cube.name, holder}
+        ruled_out += sum(m is not None for m in own)
+    assert len(shared.kept) == 1 and ruled_out > 0
+
+
 def test_a_grasp_nothing_can_take_where_the_cube_stands_fails_at_every_site(arm):
     """The search skips the free sites of a rotation whose grasps `any_grasp_clear` finds all
     touching where the cube stands (2b's cubes in their holders): checked on their own, the
