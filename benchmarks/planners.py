@@ -193,7 +193,7 @@ def main() -> None:
           f"{'transit mm':>12}{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}"
           f"{'fallbk':>7}{'vs bound med/max':>18}{'jerk cost':>10}")
     all_solves, all_ratios, all_jerk_costs, exact_ratios, all_iterations = [], [], [], [], []
-    kept_ratios = []
+    kept_ratios, jerk_lengthened = [], []
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
@@ -212,10 +212,14 @@ def main() -> None:
             ruckig = ruckig_duration(stage.q[0], stage.q[-1], arm.limits)
             bound = float(np.fmax(toppra, ruckig))
             ratios.append(stage.duration / bound)
-            kept_ratios.append(stage.duration / float(np.fmax(
-                toppra_duration(stage.q, kept), ruckig_duration(stage.q[0], stage.q[-1], kept))))
+            kept_toppra = toppra_duration(stage.q, kept)
+            kept_ruckig = ruckig_duration(stage.q[0], stage.q[-1], kept)
+            kept_ratios.append(stage.duration / float(np.fmax(kept_toppra, kept_ruckig)))
             if not toppra > ruckig:  # the bound is ruckig's exact jerk-limited optimum
                 exact_ratios.append(stage.duration / bound)
+            else:  # what the jerk bound might add to TOPP-RA's term: an estimate, no bound
+                jerk_lengthened.append(stage.duration / (kept_toppra * jerk_cost(
+                    stage.q[0], stage.q[-1], kept, kept_ruckig)))
             jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits, ruckig))
         all_solves += solves
         all_ratios += ratios
@@ -253,7 +257,11 @@ def main() -> None:
               f"arm's) the median is {np.median(kept_ratios):.3f}; "
               f"on the {len(exact_ratios)} of {len(all_ratios)} motions where ruckig's term "
               f"is the larger (an exact jerk-limited optimum, though of a path without the "
-              f"legs) the median is {np.median(exact_ratios):.3f}\n")
+              f"legs) the median is {np.median(exact_ratios):.3f}; on the other "
+              f"{len(jerk_lengthened)}, against TOPP-RA's term at the kept velocity lengthened "
+              f"by ruckig's jerk cost between the same ends (an estimate of what the jerk "
+              f"bound adds, not a bound) the median is "
+              f"{np.nanmedian(jerk_lengthened) if jerk_lengthened else np.nan:.3f}\n")
 
     solver_table(arm, [p for p in paths if p.stem in ("2a-demo-day", "2b-demo-day",
                                                       "2c-demo-day", "3-demo-day")])
