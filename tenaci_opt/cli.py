@@ -119,12 +119,11 @@ def cmd_show(args) -> int:
 
 def cmd_simulate(args) -> int:
     from .plans.plan_file import load_plan
-    from .plans.waypoint import Role
     from .robot.robot_file import load_servo_model
     from .servo import ServoParams, simulate
-    from .servo.compensation import modelled_loads, plan_compensated
+    from .servo.compensation import eased_in, modelled_loads
     from .servo.streaming import StreamSettings, stream_plan
-    from .servo.tracking import stop_accuracy
+    from .servo.tracking import draws, stop_accuracy
 
     plan = load_plan(args.plan)
     arm = _load_arm(args.robot) if args.robot else _load_arm(None).with_limits(plan.limits)
@@ -135,12 +134,11 @@ def cmd_simulate(args) -> int:
     print(f"{args.plan}: streamed in {len(us)} cycles of {args.period * 1000:g} ms "
           f"({streamed.command.t[-1]:.2f} s with the holds at gripper commands; ruckig "
           f"{np.median(us):.0f} us a cycle)")
-    if any(w.role is Role.PASS_THROUGH for w in plan.waypoints):
+    if draws(plan):
         _print_drawing(arm, plan, streamed, params, args)
-    command = (plan_compensated(arm, plan, streamed.command, streamed.stream_time,
-                                streamed.arrival_lag, params)
-               if args.compensate else streamed.command)
     loads, params = modelled_loads(arm, plan, streamed.stream_time, params)
+    command = (eased_in(streamed.command, loads, streamed.arrival_lag, params)
+               if args.compensate else streamed.command)
     response = simulate(command, params, loads=loads)
     for stop in stop_accuracy(arm, plan, response, streamed.stream_time):
         print(f"  {stop.name}: {stop.deviation_mm:.2f} mm off when the plan is there, "

@@ -20,12 +20,11 @@ import numpy as np
 
 from ..core.errors import InvalidInputError
 from ..plans.plan import Plan
-from ..plans.waypoint import Role
 from ..robot.arm import Arm
 from ..robot.servo_params import ServoParams
 from .loads import LoadTimeline, plan_loads, with_pen
 from .model import LASH_TORQUE, CommandStream
-from .tracking import pen_tip_in_link5
+from .tracking import draws, pen_tip_in_link5
 
 REVERSAL_SPEED = 1e-3  # rad/s: slower goals are standing, not reversing
 EASE_IN = 0.3  # s over which a plan's compensation comes in from the start, where the arm rests
@@ -82,7 +81,7 @@ def modelled_loads(arm: Arm, plan: Plan, clock,
     """The loads along `plan` (`loads.plan_loads`), and the parameters they were worked out
     with: where the plan draws, those carry the pen's weight and drag (`loads.with_pen`), at
     its tip."""
-    if not any(w.role is Role.PASS_THROUGH for w in plan.waypoints):
+    if not draws(plan):
         return plan_loads(arm, plan, clock, params), params
     params = with_pen(params)
     return plan_loads(arm, plan, clock, params, pen_tip_in_link5(arm, plan)), params

@@ -87,6 +87,11 @@ def _shape_deviation(points: np.ndarray, polylines: list[np.ndarray]):
     return _distance_to_polylines(points + shift, polylines), shift
 
 
+def draws(plan: Plan) -> bool:
+    """Whether the plan draws: it passes through drawing points."""
+    return any(w.role is Role.PASS_THROUGH for w in plan.waypoints)
+
+
 def pen_tip_in_link5(arm: Arm, plan: Plan) -> np.ndarray:
     """Where the pen tip sits in the link5 frame: under the TCP on the paper (z = 0) at the
     first drawing point."""
