@@ -8,8 +8,12 @@ from pathlib import Path
 from .core.errors import PlanFileError
 from .planners import get_planner
 from .planners.base import Planner
-from .planners.gripper_schedule import schedule_gripper, stretches_touching
-from .planners.task_problem import task_problem
+from .planners.gripper_schedule import (
+    narrowed_waypoints,
+    schedule_gripper,
+    stretches_touching,
+)
+from .planners.task_problem import TaskProblem, task_problem
 from .plans.plan import Plan, Verification
 from .program.task_file import Task, load_task
 from .program.tasks import Program, task_scene
@@ -45,13 +49,30 @@ def plan_task(task_path: str | Path, planner: str | Planner, arm: Arm,
         return PlannedTask(program, replace(plan, verification=Verification.unverified()),
                            scene)
     verdict = verify_plan(plan, arm, scene, margin=margin, task=task)
-    # where the narrow fingers touch something, the program's opening instead
-    wide = stretches_touching(plan, arm, scene, verdict) if style == "fast" else frozenset()
-    if wide:
-        plan = schedule_gripper(planned, arm, scene, style, wide=wide)
-        verdict = verify_plan(plan, arm, scene, margin=margin, task=task)
+    touching = stretches_touching(plan, arm, scene, verdict) if style == "fast" else frozenset()
+    if touching:
+        plan, verdict = _fingers_cleared(posed, planner_impl, planned, plan, touching, margin)
     plan = replace(plan, verification=verdict)
     return PlannedTask(program, plan, scene)
+
+
+def _fingers_cleared(posed: TaskProblem, planner: Planner, planned: Plan, narrow: Plan,
+                     touching: frozenset[int], margin: float) -> tuple[Plan, Verification]:
+    """Where the narrow fingers of the "fast" schedule touch something (in the stretches
+    `touching`): the task planned again with the fingers at those openings, so that the
+    optimiser keeps them clear, when that verifies and takes less time; otherwise the plan
+    with the program's opening in those stretches."""
+    arm, scene, task = posed.problem.arm, posed.scene, posed.task
+    wide = schedule_gripper(planned, arm, scene, "fast", wide=touching)
+    waypoints = narrowed_waypoints(posed.problem.waypoints, narrow, arm, scene, touching)
+    again = schedule_gripper(planner.plan(replace(posed.problem, waypoints=waypoints)), arm,
+                             scene, "fast")
+    if again.whole_time < wide.whole_time:
+        verdict = verify_plan(again, arm, scene, margin=margin, task=task)
+        if verdict.passed:
+            gripper = {**again.settings["gripper"], "planned_narrow": sorted(touching)}
+            return replace(again, settings={**again.settings, "gripper": gripper}), verdict
+    return wide, verify_plan(wide, arm, scene, margin=margin, task=task)
 
 
 def scene_of_plan(plan: Plan, plan_path: Path, task_override: str | None = None) -> Scene:

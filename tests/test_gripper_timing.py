@@ -12,6 +12,7 @@ from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
 from tenaci_opt.hardware.execute.errors import ExecutionFault
 from tenaci_opt.hardware.execute.executor import Executor, ExecutorSettings
 from tenaci_opt.hardware.execute.run_log import load_run_log
+from tenaci_opt.planners import get_planner
 from tenaci_opt.planners.gripper_schedule import (
     SQUEEZE,
     _scheduled,
@@ -19,8 +20,10 @@ from tenaci_opt.planners.gripper_schedule import (
     pregrasp_opening,
     schedule_gripper,
 )
+from tenaci_opt.planners.task_problem import task_problem
 from tenaci_opt.plans.plan import GripperAction
 from tenaci_opt.plans.plan_file import load_plan, save_plan
+from tenaci_opt.program.task_file import load_task
 from tenaci_opt.servo import ProfileRegisters
 from tenaci_opt.servo.gripper_motion import (
     GRIP_SHARE,
@@ -149,23 +152,33 @@ def test_an_opening_past_the_fingers_travel_fails_verification(plan_2a, arm, pla
     assert grasp.gripper == pytest.approx(-0.010)
 
 
-def test_the_verification_checks_the_fingers_as_they_open(arm, planned):
-    """On the stack, the optimiser's retreat from cube 2 turns the fingers: opening only as
-    far as the next grasp needs, they would catch it. The verification sees that at the
-    openings the fingers pass through; the schedule then opens that release fully first."""
+def test_fingers_that_would_touch_are_planned_again_at_their_narrow_opening(arm, planned):
+    """On the stack, the optimiser's retreat from cube 2, planned with the program's open
+    fingers, turns them: opening only as far as the next grasp needs, they would catch the
+    cube. The verification sees that at the openings the fingers pass through. The task is
+    then planned again with the fingers at that opening, which keeps them clear, in less time
+    than opening that release fully first."""
     task = planned(TASK_2C, "optimised")
     plan = task.plan
     assert plan.verification.passed
-    assert plan.settings["gripper"]["program_openings"]
-    events = replay(plan, arm, task.scene).events
-    narrow = _scheduled(plan, arm, events, "fast", set(), 0.01, plan.settings["gripper"][
-        "lead_s"], None)
+    stretches = plan.settings["gripper"]["planned_narrow"]
+    assert stretches and not plan.settings["gripper"]["program_openings"]
+    planner = get_planner("optimised")
+    posed = task_problem(load_task(TASK_2C), planner, arm, planner.default_period,
+                         planner.default_margin)
+    first = planner.plan(posed.problem)  # the program's openings, as the first pass has them
+    narrow = schedule_gripper(first, arm, task.scene, "fast")
     verdict = verify_plan(narrow, arm, task.scene, margin=0.005)
     assert not verdict.passed
     touching = [c for c in verdict.report.clearance.collisions if c.body.startswith("finger")]
     assert touching and {c.object for c in touching} <= {"cube 1", "cube 2", "cube 3"}
     sweeps = [a for a in verdict.report.gripper.actions if a.kind == "release"]
     assert sweeps and all(not a.problems for a in sweeps)
+    wide = schedule_gripper(first, arm, task.scene, "fast", wide=frozenset(stretches))
+    assert verify_plan(wide, arm, task.scene, margin=0.005).passed
+    assert plan.whole_time < wide.whole_time
+    for k in stretches:
+        assert plan.stages[k].gripper < wide.stages[k].gripper  # not open all the way
 
 
 def _run(arm, plan, tmp_path, **emulated):

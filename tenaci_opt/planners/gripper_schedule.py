@@ -124,6 +124,27 @@ def stretches_touching(plan: Plan, arm: Arm, scene: Scene, verification: Verific
                      if c.body in GRIPPER_BODIES and not _carrying(events, c.stage)) - kept
 
 
+def narrowed_waypoints(waypoints, scheduled: Plan, arm: Arm, scene: Scene,
+                       stretches: frozenset[int]):
+    """`waypoints` (a plan's, before its schedule) with the openings the "fast" `scheduled`
+    plan gives the fingers in `stretches`: planned again so, the optimiser keeps the narrow
+    fingers, not the program's wide ones, clear of what is around them."""
+    from ..world.replay import replay
+
+    stretch_of = _stretches(scheduled, replay(scheduled, arm, scene).events)
+    out = list(waypoints)
+    for m, stretch in enumerate(stretch_of):
+        if stretch not in stretches:
+            continue
+        # the fingers keep, through stage m, what the end of the stage before commanded
+        if m == 0:
+            out[0] = replace(out[0], gripper=scheduled.waypoints[0].gripper)
+        else:
+            before = scheduled.stages[m - 1]
+            out[before.waypoint] = replace(out[before.waypoint], gripper=before.gripper)
+    return tuple(out)
+
+
 def _carrying(events, k: int) -> bool:
     """Whether stage k carries an object: the fingers on its faces, not at an opening."""
     carried = False
