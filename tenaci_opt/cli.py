@@ -48,7 +48,8 @@ def cmd_plan(args) -> int:
     planner = args.planner
     chosen = {name: value for name, value in (("threads", args.threads),
                                               ("solver", args.solver),
-                                              ("pen_leg_speed", args.pen_leg_speed))
+                                              ("pen_leg_speed", args.pen_leg_speed),
+                                              ("pen_lift_speed", args.pen_lift_speed))
               if value is not None}
     if chosen:
         if planner != "optimised":
@@ -332,6 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--pen-leg-speed", type=values.positive, default=None, metavar="M_PER_S",
                       help="optimised planner: land and lift the pen at most this fast "
                            "(default: as fast as the joints allow; 0.02 leaves no tail)")
+    plan.add_argument("--pen-lift-speed", type=values.positive, default=None, metavar="M_PER_S",
+                      help="optimised planner: lift the pen at most this fast (default: as "
+                           "--pen-leg-speed; the drawing trade-off lifts at 0.04)")
     plan.add_argument("--margin", type=values.non_negative, default=None,
                       help="clearance (m) below which verification fails in transit "
                            "(default: the planner's; 0 for the baselines, 0.005 for optimised)")

@@ -170,17 +170,21 @@ def test_the_pen_lands_as_slowly_as_asked_and_the_plan_says_so(tmp_path, capsys,
     out = tmp_path / "plan.json"
     drawing = str(REPO / "tasks" / "3-demo-day.toml")
     code, stdout, err = run(capsys, "plan", drawing, "--planner", "optimised",
-                            "--pen-leg-speed", "0.02", "--out", str(out))
+                            "--pen-leg-speed", "0.02", "--pen-lift-speed", "0.04", "--out",
+                            str(out))
     assert code == 0 and "verdict: PASSED" in stdout, err
     plan = load_plan(out)
     assert plan.settings["optimiser"]["pen_leg_speed_m_s"] == 0.02
-    assert leg_speeds(arm, plan).max() <= 0.02 * (1 + 1e-3)
-    code, _, err = run(capsys, "plan", drawing, "--pen-leg-speed", "0.02", "--out", str(out))
-    assert code == 2 and "--pen-leg-speed 0.02: only the optimised planner" in err
-    for bad in ("0", "-0.01", "fast"):
-        with pytest.raises(SystemExit) as info:
-            main(["plan", drawing, "--planner", "optimised", "--pen-leg-speed", bad])
-        assert info.value.code == 2 and "--pen-leg-speed" in capsys.readouterr().err
+    assert plan.settings["optimiser"]["pen_lift_speed_m_s"] == 0.04
+    landing, lifting = leg_speeds(arm, plan)
+    assert landing.max() <= 0.02 * (1 + 1e-3) and lifting.max() <= 0.04 * (1 + 1e-3)
+    for option in ("--pen-leg-speed", "--pen-lift-speed"):
+        code, _, err = run(capsys, "plan", drawing, option, "0.02", "--out", str(out))
+        assert code == 2 and f"{option} 0.02: only the optimised planner" in err
+        for bad in ("0", "-0.01", "fast"):
+            with pytest.raises(SystemExit) as info:
+                main(["plan", drawing, "--planner", "optimised", option, bad])
+            assert info.value.code == 2 and option in capsys.readouterr().err
 
 
 def test_verbose_says_what_the_planner_does(tmp_path):

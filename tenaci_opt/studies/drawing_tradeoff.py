@@ -6,7 +6,7 @@ gravity and the pen's drag on the joints, and reported as its median and its wor
   coursework did (`coursework_stream`: four acknowledged writes per set-point at 115200 Bd,
   then 25 ms), so its time is the time the lab's arm really took.
 - The optimiser's minimum-time drawing under a tracking bound, the pen landing and lifting at
-  `PEN_LEG_SPEED`: solve, stream with ruckig
+  `PEN_LEG_SPEED` and `PEN_LIFT_SPEED`: solve, stream with ruckig
   (10 ms, 30/10 ms profile, 1 Mbps), optionally pre-compensate the goals
   (`servo.compensation`), simulate over the band, and find each stroke's own pace
   (`stroke_paces`) by halving, a bounded number of rounds, keeping the bound in the band's
@@ -46,6 +46,9 @@ PEN_LEG_TOLERANCE = 0.00001  # m: the pen comes down onto its stroke and leaves 
 # m/s the pen comes down onto the paper and leaves it: landing at the joints' speed, the servos'
 # unequal lags mark a tail of up to 1.4 mm in the band's worst case (benchmarks/RESULTS.md)
 PEN_LEG_SPEED = 0.02
+# m/s it leaves the paper: as the tip lifts, the arm springs back from the drag it carried, and
+# lifting slower keeps the tip inking through the spring-back (benchmarks/RESULTS.md)
+PEN_LIFT_SPEED = 0.04
 SCALE_ROUNDS = 14  # of bisecting the baseline's time scale for a time on the arm: within 0.1%
 PACE_STEPS = 6  # halvings (in log scale) of a stroke's pace between 0.1 and 1: within 4%
 # m from the TCP to the pen tip (the TCP's height while drawing): a pitch error moves the tip
@@ -207,7 +210,8 @@ def _optimised(task: str | Path, arm: Arm, pace: float, band: list[ServoParams] 
     stroke_paces = dict(stroke_paces or {})
     settings = replace(OptimiserSettings(), drawing_pace=pace,
                        stroke_paces=tuple(sorted(stroke_paces.items())),
-                       pen_leg_tolerance=PEN_LEG_TOLERANCE, pen_leg_speed=PEN_LEG_SPEED)
+                       pen_leg_tolerance=PEN_LEG_TOLERANCE, pen_leg_speed=PEN_LEG_SPEED,
+                       pen_lift_speed=PEN_LIFT_SPEED)
     if corridor_mm is not None:
         settings = replace(settings, tolerance_xy=corridor_mm / 1000,
                            tolerance_pitch=min(settings.tolerance_pitch,

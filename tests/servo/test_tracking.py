@@ -211,39 +211,81 @@ def test_a_bound_no_speed_can_meet_is_refused(arm):
         fastest_within(DRAWING, arm, TrackingBound(1e-6, 1.5))  # the usual 0.5 mm corridor
 
 
-def leg_speeds(arm, plan) -> np.ndarray:
-    """m/s of the pen's tip between consecutive set-points on its legs onto and off the
-    paper: below the legs' top, straight above the stroke's end it leaves or start it lands
-    on."""
+def leg_speeds(arm, plan) -> tuple[np.ndarray, np.ndarray]:
+    """m/s of the pen's tip between consecutive set-points on its legs onto the paper and off
+    it: below the legs' top, straight above the stroke's start it lands on or end it
+    leaves."""
     tip_local = pen_tip_in_link5(arm, plan)
     top = OptimiserSettings().pen_leg
-    speeds = []
+    landing, lifting = [], []
     for stage in plan.stages:
         tip = (body_frames(arm, stage.q, 0.0).frames["link5"] @ tip_local)[:, :3]
-        for end in (tip[0], tip[-1]):
+        for end, legs in ((tip[-1], landing), (tip[0], lifting)):
             if end[2] > 1e-4:  # this end is not on the paper
                 continue
             leg = (np.linalg.norm(tip[:, :2] - end[:2], axis=1) < 1e-4) & (tip[:, 2] < top)
             step = np.linalg.norm(np.diff(tip, axis=0), axis=1) / np.diff(stage.t)
-            speeds.append(step[leg[1:] & leg[:-1]])
-    return np.concatenate(speeds)
+            legs.append(step[leg[1:] & leg[:-1]])
+    return np.concatenate(landing), np.concatenate(lifting)
 
 
 def test_a_pens_legs_onto_and_off_the_paper_keep_to_their_speed(arm):
     """Held to 20 mm/s, the tip lands and lifts no faster, and the plan still verifies; left to
-    the joints' bounds, it comes down several times faster."""
+    the joints' bounds, it moves several times faster. A lift speed of its own holds
+    the lifts to it and leaves the landings as they were."""
     straight = replace(OptimiserSettings(), pen_leg_tolerance=1e-5)
     held_plan = plan_task(DRAWING, OptimisedPlanner(replace(straight, pen_leg_speed=0.02)),
                           arm).plan
     free_plan = plan_task(DRAWING, OptimisedPlanner(straight), arm).plan
     assert held_plan.verification.passed, held_plan.verification.summary
-    held, free = leg_speeds(arm, held_plan), leg_speeds(arm, free_plan)
+    held, free = (np.concatenate(leg_speeds(arm, plan)) for plan in (held_plan, free_plan))
     assert held.size > 20 and held.max() <= 0.02 * (1 + 1e-3)
     assert free.max() > 3 * 0.02
     assert held_plan.settings["optimiser"]["fallbacks"] == 0
+    lifted_plan = plan_task(DRAWING, OptimisedPlanner(replace(
+        straight, pen_leg_speed=0.02, pen_lift_speed=0.04)), arm).plan
+    assert lifted_plan.verification.passed, lifted_plan.verification.summary
+    landing, lifting = leg_speeds(arm, lifted_plan)
+    assert landing.size > 10 and landing.max() <= 0.02 * (1 + 1e-3)
+    assert lifting.size > 5 and 0.03 < lifting.max() <= 0.04 * (1 + 1e-3)
+    assert lifted_plan.settings["optimiser"]["pen_lift_speed_m_s"] == 0.04
     for bad in (0.0, -0.02, "fast"):
         with pytest.raises(InvalidInputError, match="pen leg speed"):
             OptimiserSettings(pen_leg_speed=bad)
+        with pytest.raises(InvalidInputError, match="pen lift speed"):
+            OptimiserSettings(pen_lift_speed=bad)
+
+
+def lift_mark_mm(arm, plan, params) -> float:
+    """The largest shape error (mm) of the marks the pen leaves as the plan lifts it off the
+    paper at the end: the servos as `params` model them, the goals compensated for the
+    nominal drawing model, as the trade-off streams them."""
+    band = [drawing_params(), params]
+    streamed = stream_plan(plan, arm.limits, StreamSettings.for_servos(band[0]))
+    tip_local = pen_tip_in_link5(arm, plan)
+    loads = [plan_loads(arm, plan, streamed.stream_time, p, tip_local) for p in band]
+    command = compensated(streamed.command,
+                          loads[0].at(streamed.command.t + streamed.arrival_lag), band[0])
+    response = simulate(command, params, loads=loads[1])
+    t, marks, strokes, _ = _ink(arm, plan, response, streamed.stream_time, 0.002)
+    shape, _ = _shape_deviation(marks, strokes)
+    lift = next(k for k, s in enumerate(plan.stages) if s.name.endswith("lift off"))
+    lifted = plan.stage_starts[lift]
+    return float(shape[t >= lifted].max() * 1000)
+
+
+def test_a_pen_lifting_fast_leaves_the_paper_before_the_arm_springs_back(arm):
+    """A set that drags the pen harder than the nominal model (the band's fifth of eight:
+    0.39 N against 0.25) springs back when the tip leaves the paper. Lifting at 20 mm/s the
+    tip still inks as it does; at 40 mm/s it is out of the ink sooner, and the mark is
+    smaller."""
+    hard = drawing_band(samples=8)[4]
+    assert hard.pen_drag > 0.35
+    slow_strokes = replace(OptimiserSettings(), drawing_pace=0.2, pen_leg_tolerance=1e-5,
+                           pen_leg_speed=0.02)
+    marks = [lift_mark_mm(arm, plan_task(DRAWING, OptimisedPlanner(
+        replace(slow_strokes, pen_lift_speed=speed)), arm).plan, hard) for speed in (None, 0.04)]
+    assert marks[1] < marks[0] - 0.05
 
 
 def landing_tail_mm(arm, plan, params) -> float:

@@ -125,7 +125,8 @@ class OptimisedPlanner:
         optimiser = OptimiserReport(
             margin_m=s.margin, smoothness=s.smoothness, rise_m=(s.min_rise, s.rise),
             motions=tuple(report), fallbacks=sum(e.status == "fallback" for e in report),
-            stops_turned=tuple(m.to_dict() for m in moved), pen_leg_speed_m_s=s.pen_leg_speed)
+            stops_turned=tuple(m.to_dict() for m in moved), pen_leg_speed_m_s=s.pen_leg_speed,
+            pen_lift_speed_m_s=s.pen_lift_speed)
         settings = {**problem.settings, "period": problem.period,
                     "optimiser": optimiser.to_dict()}
         return Plan(self.name, arm.limits, tuple(waypoints), tuple(stages), settings=settings)
@@ -133,8 +134,9 @@ class OptimisedPlanner:
     # -- pieces -------------------------------------------------------------------------
 
     def _held_legs(self, motion: Motion) -> bool:
-        """The motion has a leg onto or off the paper held to `pen_leg_speed`."""
-        return self.settings.pen_leg_speed is not None and any(p.inks for p in motion.phases)
+        """The motion has a leg onto or off the paper held to a speed."""
+        return any(p.inks and self.settings.inking_speed(p.kind) is not None
+                   for p in motion.phases)
 
     def _solved(self, arm, problem: PlanningProblem, motions: list[Motion], seeds,
                 contexts) -> list:

@@ -36,7 +36,8 @@ class MotionReport(Report):
 
 @dataclass(frozen=True)
 class OptimiserReport(Report):
-    OMITTED_WHEN_NONE: ClassVar[frozenset[str]] = frozenset({"pen_leg_speed_m_s"})
+    OMITTED_WHEN_NONE: ClassVar[frozenset[str]] = frozenset({"pen_leg_speed_m_s",
+                                                           "pen_lift_speed_m_s"})
 
     margin_m: float
     smoothness: float
@@ -45,6 +46,7 @@ class OptimiserReport(Report):
     fallbacks: int
     stops_turned: tuple[dict[str, Any], ...]  # stops whose pitch was turned, and why
     pen_leg_speed_m_s: float | None = None  # the pen's legs onto and off the paper held to it
+    pen_lift_speed_m_s: float | None = None  # ... and those off it, where it differs
 
     @classmethod
     def of(cls, plan: Plan) -> OptimiserReport | None:

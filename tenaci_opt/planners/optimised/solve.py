@@ -77,6 +77,10 @@ class OptimiserSettings:
     # servos lag by tens of ms, each joint its own, so a pen landing fast marks a tail off its
     # stroke as the joints catch up (the drawing trade-off sets it)
     pen_leg_speed: float | None = None
+    # ... and on the legs off it, where set (None: `pen_leg_speed`). As the tip leaves the
+    # paper, the arm springs back from the drag it carried; a fast lift takes the tip out of
+    # the ink before the spring-back marks it (the drawing trade-off sets it too)
+    pen_lift_speed: float | None = None
     smoothness: float = 0.01  # weight of the integrated squared (normalised) jerk
     free_intervals: int = 16
     vertical_intervals: int = 4
@@ -114,10 +118,21 @@ class OptimiserSettings:
     threads: int = 2
 
     def __post_init__(self):
-        speed = self.pen_leg_speed
-        if speed is not None and not (isinstance(speed, (int, float)) and speed > 0):
-            raise InvalidInputError(f"pen leg speed {speed!r} m/s: allowed a number > 0, or "
-                                    "None for the joints' own bounds")
+        for name, speed in (("leg", self.pen_leg_speed), ("lift", self.pen_lift_speed)):
+            if speed is not None and not (isinstance(speed, (int, float)) and speed > 0):
+                raise InvalidInputError(f"pen {name} speed {speed!r} m/s: allowed a number > 0,"
+                                        " or None for the joints' own bounds")
+
+    def inking_speed(self, kind: str) -> float | None:
+        """m/s a pen's leg of `kind` ("retreat": off the paper, "approach": onto it) is held
+        to; None: not held."""
+        if kind == "retreat" and self.pen_lift_speed is not None:
+            return self.pen_lift_speed
+        return self.pen_leg_speed
+
+    @property
+    def holds_inking_legs(self) -> bool:
+        return self.pen_leg_speed is not None or self.pen_lift_speed is not None
 
 
 def for_stroke(settings: OptimiserSettings, name: str) -> OptimiserSettings:
@@ -202,9 +217,11 @@ class SolveEffort:
 
 def _longest_interval(phase: Phase, settings: OptimiserSettings) -> float:
     """A slower stroke may take proportionally longer per interval, and a pen's leg held to
-    `pen_leg_speed` as long as it needs to cover its height from rest to rest at that speed."""
-    if phase.inks and settings.pen_leg_speed is not None:
-        return max(H_MIN, 2 * _leg_time(phase, settings.pen_leg_speed) / phase.intervals)
+    `pen_leg_speed` (or `pen_lift_speed`) as long as it needs to cover its height from rest to
+    rest at that speed."""
+    speed = settings.inking_speed(phase.kind) if phase.inks else None
+    if speed is not None:
+        return max(H_MIN, 2 * _leg_time(phase, speed) / phase.intervals)
     return interval_bound(phase.kind) / (settings.drawing_pace if phase.kind == "segment"
                                          else 1.0)
 
@@ -235,10 +252,11 @@ def _leg_time(phase: Phase, speed: float) -> float:
 
 
 def _inking_leg_caps(arm: Arm, motion: Motion, q_start, q_end,
-                     speed: float) -> tuple[np.ndarray, np.ndarray]:
+                     settings: OptimiserSettings) -> tuple[np.ndarray, np.ndarray]:
     """(4, knots) rad/s and rad/s^2 each joint may turn and accelerate at each knot: on a pen's
-    leg onto or off the paper (`Phase.inks`), in proportion to the rates that move the TCP
-    straight up or down at `speed` m/s at the leg's stop; elsewhere no cap (inf).
+    leg onto or off the paper (`Phase.inks`) held to a speed (`inking_speed`), in proportion
+    to the rates that move the TCP straight up or down at that speed at the leg's stop;
+    elsewhere no cap (inf).
 
     The acceleration reaches `speed` in the leg's time at that speed (`_leg_time`). Between
     two knots an interval of at most twice that time over the leg's intervals
@@ -248,7 +266,8 @@ def _inking_leg_caps(arm: Arm, motion: Motion, q_start, q_end,
     acceleration = velocity.copy()
     knot = 0
     for phase in motion.phases:
-        if phase.inks and phase.kind in ("retreat", "approach"):
+        speed = settings.inking_speed(phase.kind)
+        if phase.inks and phase.kind in ("retreat", "approach") and speed is not None:
             stop, q_stop = ((phase.start_pose, q_start) if phase.kind == "retreat"
                             else (phase.end_pose, q_end))
             above = arm.ik_one(stop + [0.0, 0.0, LEG_STEP, 0.0], q_seed=q_stop)
@@ -283,8 +302,8 @@ def solve_motion(arm: Arm, limits: JointLimits, motion: Motion, q_start, q_end,
     q_lo[:, -1] = q_hi[:, -1] = q_end
     v_lo, v_hi = np.tile(-v_max[:, None], (1, n_knots)), np.tile(v_max[:, None], (1, n_knots))
     a_lo, a_hi = np.tile(-a_max[:, None], (1, n_knots)), np.tile(a_max[:, None], (1, n_knots))
-    if settings.pen_leg_speed is not None:
-        v_cap, a_cap = _inking_leg_caps(arm, motion, q_start, q_end, settings.pen_leg_speed)
+    if settings.holds_inking_legs:
+        v_cap, a_cap = _inking_leg_caps(arm, motion, q_start, q_end, settings)
         v_lo, v_hi = np.maximum(v_lo, -v_cap), np.minimum(v_hi, v_cap)
         a_lo, a_hi = np.maximum(a_lo, -a_cap), np.minimum(a_hi, a_cap)
     for bound in (v_lo, v_hi, a_lo, a_hi):  # at rest at both ends
