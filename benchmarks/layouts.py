@@ -66,6 +66,9 @@ def one_layout(path: str) -> dict:
     else:
         row["status"] = "ok"
     row["duration"] = plan.duration
+    gripper = plan.settings.get("gripper", {})
+    row["planned_narrow"] = bool(gripper.get("planned_narrow"))
+    row["program_openings"] = bool(gripper.get("program_openings"))
     notes = [t["reference"] for t in plan.settings["task_planner"]["transfers"]]
     row["reference_places_right"] = all(n.startswith(("taken", "clear, but")) for n in notes)
     # the peer: the same planner given the reference program's stops, where none touches
@@ -110,6 +113,9 @@ def main():
                       and r.get("status") != "refused"])
     print(f"\ntask planner per task: median {np.median(search):.3f} s, max {search.max():.3f} s;"
           f" share of the whole plan time: median {np.median(share):.1%}, max {share.max():.1%}")
+    print(f"narrow fingers touching after the first pass: planned again at the narrow "
+          f"opening on {sum(r.get('planned_narrow', False) for r in rows)} layouts, the "
+          f"program's opening kept on {sum(r.get('program_openings', False) for r in rows)}")
     paired = [r for r in rows if "reference_duration" in r and r.get("status") == "ok"]
     print("\nwhere the reference's stops touch nothing: plan time with the searched stops / "
           "with the reference's")
