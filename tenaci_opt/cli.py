@@ -246,7 +246,7 @@ def cmd_calibrate(args) -> int:
     from .hardware.execute.run_log import load_run_log
     from .robot.robot_file import load_servo_model
     from .servo import ServoParams
-    from .servo.calibrate import fit_servo_model
+    from .servo.calibrate import PER_JOINT_FITTED, fit_servo_model
 
     log = load_run_log(args.log)
     start = load_servo_model(args.robot) if args.robot else ServoParams(
@@ -258,7 +258,8 @@ def cmd_calibrate(args) -> int:
     print("[servo_model]   # paste into your robot file")
     for f in dataclass_fields(ServoParams):
         value = getattr(fit.params, f.name)
-        note = "   # fitted" if f.name in fit.fitted else ""
+        note = "" if f.name not in fit.fitted else \
+            "   # fitted per joint" if f.name in PER_JOINT_FITTED else "   # fitted"
         text = f"[{', '.join(f'{v:.6g}' for v in value)}]" if isinstance(value, tuple) \
             else f"{value:.6g}"
         print(f"{f.name} = {text}{note}")

@@ -1,11 +1,22 @@
 """Fitting the servo model to what the arm did: a log of the goals written (times, positions,
-profile registers) and of the present positions read back, by least squares (scipy) on the
-loop gain, the motor's time constant, the latency and the gears' backlash (one value for
-every joint), and under gravity the stall torque."""
+profile registers) and of the present positions read back, by least squares (scipy) on each
+joint's loop gain and motor time constant, and one latency and backlash for the arm; under
+gravity its stall torque too.
+
+Every joint moves in any plan, so its own gain and time constant show in its log. The gears'
+play shows only where a joint floats inside it (unloaded, or as its load changes sign), and the
+motor's torque only through the sag of the joints gravity loads well (2 and 3): one value of
+each for the four XM430s is what a log can tell.
+
+The joints move on their own loops and the loads come from the poses read, so each joint's
+residuals depend on its own values and the shared ones alone: the finite differences perturb
+every joint's value of one parameter at once (`jac_sparsity`), so a fit per joint costs about
+what one shared value did."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -18,6 +29,7 @@ from .loads import LoadTimeline, joint_loads
 from .model import CommandStream, simulate
 
 FITTED = ("position_gain", "velocity_time_constant", "latency", "backlash")
+PER_JOINT_FITTED = ("position_gain", "velocity_time_constant")
 UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets the sag
 _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3),
            "latency": (0.0, 0.05), "backlash": (0.0, 0.03), "stall_torque": (0.5, 20.0)}
@@ -54,7 +66,38 @@ class CalibrationFit:
     rms_rad: float  # residual of present positions, after the fit
     rms_rad_before: float  # with the starting parameters
     iterations: int
-    fitted: tuple[str, ...] = FITTED  # the parameters it fitted
+    fitted: tuple[str, ...] = FITTED  # the parameters it fitted (`PER_JOINT_FITTED` per joint)
+
+
+@dataclass(frozen=True)
+class _Unknown:
+    name: str
+    joint: int | None  # 0-based; None: one value for every joint
+
+
+def _unknowns(names, joints: int) -> list[_Unknown]:
+    return [_Unknown(name, j) for name in names
+            for j in (range(joints) if name in PER_JOINT_FITTED else (None,))]
+
+
+def _params_of(start: ServoParams, unknowns: list[_Unknown], x, joints: int) -> ServoParams:
+    pairs = list(zip(unknowns, x, strict=True))
+    per_joint = {u.name: list(start.joint_values(u.name, joints))
+                 for u, _ in pairs if u.joint is not None}
+    for u, value in pairs:
+        if u.joint is not None:
+            per_joint[u.name][u.joint] = float(value)
+    values: dict[str, Any] = {u.name: float(value) for u, value in pairs if u.joint is None}
+    values.update({name: tuple(v) for name, v in per_joint.items()})
+    return replace(start, **values)
+
+
+def _sparsity(unknowns: list[_Unknown], samples: int, joints: int) -> np.ndarray:
+    """(samples x joints, unknowns): which residuals (read by read, joint by joint) each
+    unknown moves."""
+    row_joint = np.tile(np.arange(joints), samples)
+    return np.column_stack([np.ones(row_joint.size, bool) if u.joint is None
+                            else row_joint == u.joint for u in unknowns]).astype(int)
 
 
 def _residuals(log: ServoLog, params: ServoParams, loads: LoadTimeline | None) -> np.ndarray:
@@ -68,24 +111,28 @@ def _residuals(log: ServoLog, params: ServoParams, loads: LoadTimeline | None) -
 
 def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
                     arm: Arm | None = None) -> CalibrationFit:
-    """The parameters in `FITTED` that best explain the log (the rest kept from `start`).
-    Given the arm, gravity loads the joints at the poses read, and the stall torque, which
-    sets how far they sag, is fitted as well."""
+    """The parameters in `FITTED` (`PER_JOINT_FITTED` per joint) that best explain the log,
+    the rest kept from `start`. Given the arm, gravity loads the joints at the poses read, and
+    the stall torque, which sets how far they sag, is fitted as well."""
     start = start or ServoParams()
+    joints = log.measured.shape[1]
     names = FITTED + (UNDER_GRAVITY if arm is not None else ())
     loads = None if arm is None else LoadTimeline(
         log.measured_t, joint_loads(arm, log.measured, log.measured_t, start))
-    x0 = np.array([start.mean(name) for name in names], float)
-    lower = np.array([_BOUNDS[n][0] for n in names])
-    upper = np.array([_BOUNDS[n][1] for n in names])
+    unknowns = _unknowns(names, joints)
+    x0 = np.array([start.joint_values(u.name, joints)[u.joint] if u.joint is not None
+                   else start.mean(u.name) for u in unknowns], float)
+    lower = np.array([_BOUNDS[u.name][0] for u in unknowns])
+    upper = np.array([_BOUNDS[u.name][1] for u in unknowns])
     x0 = np.clip(x0, lower, upper)
 
-    def params_of(x):
-        return replace(start, **{name: float(v) for name, v in zip(names, x, strict=True)})
+    def residuals(x):
+        return _residuals(log, _params_of(start, unknowns, x, joints), loads)
 
-    before = _residuals(log, params_of(x0), loads)
-    result = least_squares(lambda x: _residuals(log, params_of(x), loads), x0,
-                           bounds=(lower, upper), x_scale=np.maximum(np.abs(x0), 1e-3),
-                           diff_step=1e-3, max_nfev=60)
-    return CalibrationFit(params_of(result.x), float(np.sqrt(np.mean(result.fun**2))),
+    before = residuals(x0)
+    result = least_squares(residuals, x0, bounds=(lower, upper),
+                           x_scale=np.maximum(np.abs(x0), 1e-3), diff_step=1e-3, max_nfev=60,
+                           jac_sparsity=_sparsity(unknowns, log.measured_t.size, joints))
+    return CalibrationFit(_params_of(start, unknowns, result.x, joints),
+                          float(np.sqrt(np.mean(result.fun**2))),
                           float(np.sqrt(np.mean(before**2))), int(result.nfev), names)

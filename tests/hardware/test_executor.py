@@ -171,7 +171,8 @@ def test_calibration_recovers_the_emulated_servos(whole_run, arm):
     log = load_run_log(summary.log_path).servo_log()
     fit = fit_servo_model(log, ServoParams(), arm)  # from the defaults: 22.1, 4.1 N m, 0.0044
     assert fit.rms_rad < fit.rms_rad_before
-    assert fit.params.position_gain == pytest.approx(PARAMS.position_gain, rel=0.15)
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4),
+                               PARAMS.position_gain, rtol=0.15)
     assert fit.params.stall_torque == pytest.approx(EMULATED_STALL, rel=0.15)  # the sag
     assert fit.params.backlash == pytest.approx(EMULATED_BACKLASH, abs=0.002)
 
@@ -413,17 +414,21 @@ def test_sigterm_brakes_and_holds(arm, short_plan, tmp_path):
 
 def test_the_shipped_calibration_run_fits_the_arm_it_ran_on(planned, arm, tmp_path):
     """tasks/calibrate.toml, run on an arm unlike the model's defaults, and its log fitted:
-    the fit finds that arm's gain, stall torque (its sag) and backlash."""
+    the fit finds each joint's own gain, and the arm's stall torque (its sag) and backlash."""
     from tenaci_opt.servo.calibrate import fit_servo_model
 
     plan = planned(REPO / "tasks" / "calibrate.toml", "optimised").plan
     assert plan.verification.passed, plan.verification.summary
-    truth = ServoParams(position_gain=30.0, stall_torque=3.4, backlash=0.0065)
+    truth = ServoParams(position_gain=(30.0, 26.0, 34.0, 18.0),
+                        velocity_time_constant=(0.02, 0.03, 0.015, 0.025), stall_torque=3.4,
+                        backlash=0.0065)
     with emulator_for(arm, plan, params=truth) as emulator:
         summary = run(arm, plan, emulator, tmp_path, allow_unverified=False)
     assert summary.completed
     fit = fit_servo_model(load_run_log(summary.log_path).servo_log(), ServoParams(), arm)
     assert fit.rms_rad < 0.5 * fit.rms_rad_before
-    assert fit.params.position_gain == pytest.approx(30.0, rel=0.15)
+    for name in ("position_gain", "velocity_time_constant"):
+        np.testing.assert_allclose(fit.params.joint_values(name, 4),
+                                   truth.joint_values(name, 4), rtol=0.15, err_msg=name)
     assert fit.params.stall_torque == pytest.approx(3.4, rel=0.15)
     assert fit.params.backlash == pytest.approx(0.0065, abs=0.002)

@@ -120,9 +120,25 @@ def excited_log(params: ServoParams, noise: float = 2e-4) -> ServoLog:
 def test_calibration_recovers_known_parameters_from_a_simulated_log():
     truth = ServoParams(position_gain=18.0, velocity_time_constant=0.035, latency=0.004)
     fit = fit_servo_model(excited_log(truth))
-    assert fit.params.position_gain == pytest.approx(18.0, rel=0.03)
-    assert fit.params.velocity_time_constant == pytest.approx(0.035, rel=0.05)
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4), 18.0, rtol=0.03)
+    np.testing.assert_allclose(fit.params.joint_values("velocity_time_constant", 4), 0.035,
+                               rtol=0.05)
     assert fit.params.latency == pytest.approx(0.004, abs=5e-4)
+    assert fit.rms_rad < 0.05 * fit.rms_rad_before
+
+
+def test_calibration_tells_the_joints_apart():
+    """Each joint's servo its own: the fit finds each joint's gain and time constant, not one
+    value between them."""
+    truth = ServoParams(position_gain=(15.0, 30.0, 20.0, 26.0),
+                        velocity_time_constant=(0.02, 0.035, 0.03, 0.015), latency=0.003,
+                        backlash=0.006)
+    fit = fit_servo_model(excited_log(truth))
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4),
+                               truth.joint_values("position_gain", 4), rtol=0.03)
+    np.testing.assert_allclose(fit.params.joint_values("velocity_time_constant", 4),
+                               truth.joint_values("velocity_time_constant", 4), rtol=0.08)
+    assert fit.params.backlash == pytest.approx(0.006, abs=0.0015)
     assert fit.rms_rad < 0.05 * fit.rms_rad_before
 
 

@@ -249,7 +249,7 @@ def test_calibration_recovers_the_backlash():
                         backlash=0.008)
     fit = fit_servo_model(excited_log(truth))
     assert fit.params.backlash == pytest.approx(0.008, abs=0.0015)
-    assert fit.params.position_gain == pytest.approx(18.0, rel=0.05)
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4), 18.0, rtol=0.05)
 
 
 def test_simulate_reports_a_drawing_over_the_band(planned, tmp_path, capsys):
