@@ -240,6 +240,13 @@ def cmd_show_run(args) -> int:
     return 0
 
 
+def _toml_number(value) -> str:
+    """A number as a robot file reads it back: an integer stays one (1000000, not 1e+06)."""
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(f"{value:.6g}"))
+
+
 def cmd_calibrate(args) -> int:
     from dataclasses import fields as dataclass_fields
 
@@ -260,8 +267,8 @@ def cmd_calibrate(args) -> int:
         value = getattr(fit.params, f.name)
         note = "" if f.name not in fit.fitted else \
             "   # fitted per joint" if f.name in PER_JOINT_FITTED else "   # fitted"
-        text = f"[{', '.join(f'{v:.6g}' for v in value)}]" if isinstance(value, tuple) \
-            else f"{value:.6g}"
+        text = f"[{', '.join(map(_toml_number, value))}]" if isinstance(value, tuple) \
+            else _toml_number(value)
         print(f"{f.name} = {text}{note}")
     return 0
 

@@ -17,6 +17,7 @@ from tenaci_opt.cli import main
 from tenaci_opt.hardware.emulator.emulator import BusEmulator
 from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
 from tenaci_opt.plans.plan_file import save_plan
+from tenaci_opt.robot.robot_file import load_servo_model
 
 from .conftest import REPO
 
@@ -148,6 +149,16 @@ def test_calibrate_prints_the_fitted_servo_model(plan_file, tmp_path, capsys):
     assert code == 0, err
     code, out, _ = run(capsys, "calibrate", tmp_path / "run.log")
     assert code == 0 and "[servo_model]" in out and "position_gain = " in out
+    # the table it prints, pasted into a robot file, reads back as the fit
+    table = out[out.index("[servo_model]"):]
+    robot = (REPO / "robots" / "lab-default.toml").read_text()
+    robot = robot[:robot.index("[servo_model]")] + table
+    (tmp_path / "robot.toml").write_text(robot)
+    fitted = load_servo_model(tmp_path / "robot.toml")
+    printed = next(line for line in table.splitlines() if line.startswith("position_gain"))
+    assert fitted.position_gain == tuple(
+        float(v) for v in printed.split("[")[1].split("]")[0].split(","))
+    assert fitted.baud_rate == 1_000_000
     code, _, err = run(capsys, "calibrate", plan_file)
     assert code == 2 and "not a tenaci-opt run log" in one_error_line(err)
     code, out, _ = run(capsys, "show-run", tmp_path / "run.log", "--out", tmp_path / "run.png")
