@@ -149,6 +149,7 @@ def test_calibrate_prints_the_fitted_servo_model(plan_file, tmp_path, capsys):
     assert code == 0, err
     code, out, _ = run(capsys, "calibrate", tmp_path / "run.log")
     assert code == 0 and "[servo_model]" in out and "position_gain = " in out
+    assert "per joint: joint 1 " in out and " joint 4 " in out
     # the table it prints, pasted into a robot file, reads back as the fit
     table = out[out.index("[servo_model]"):]
     robot = (REPO / "robots" / "lab-default.toml").read_text()

@@ -67,6 +67,7 @@ class CalibrationFit:
     rms_rad_before: float  # with the starting parameters
     iterations: int
     fitted: tuple[str, ...] = FITTED  # the parameters it fitted (`PER_JOINT_FITTED` per joint)
+    rms_rad_per_joint: tuple[float, ...] = ()  # the residual of each joint, after the fit
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,8 @@ def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
     result = least_squares(residuals, x0, bounds=(lower, upper),
                            x_scale=np.maximum(np.abs(x0), 1e-3), diff_step=1e-3, max_nfev=60,
                            jac_sparsity=_sparsity(unknowns, log.measured_t.size, joints))
+    per_joint = np.sqrt(np.mean(result.fun.reshape(-1, joints) ** 2, axis=0))
     return CalibrationFit(_params_of(start, unknowns, result.x, joints),
                           float(np.sqrt(np.mean(result.fun**2))),
-                          float(np.sqrt(np.mean(before**2))), int(result.nfev), names)
+                          float(np.sqrt(np.mean(before**2))), int(result.nfev), names,
+                          tuple(float(v) for v in per_joint))

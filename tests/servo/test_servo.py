@@ -140,6 +140,9 @@ def test_calibration_tells_the_joints_apart():
                                truth.joint_values("velocity_time_constant", 4), rtol=0.08)
     assert fit.params.backlash == pytest.approx(0.006, abs=0.0015)
     assert fit.rms_rad < 0.05 * fit.rms_rad_before
+    # each joint explained alike: the residual of each is the readings' noise (0.2 mrad)
+    assert len(fit.rms_rad_per_joint) == 4 and max(fit.rms_rad_per_joint) < 0.0005
+    assert fit.rms_rad == pytest.approx(np.sqrt(np.mean(np.square(fit.rms_rad_per_joint))))
 
 
 def test_a_log_with_missing_joints_or_unordered_times_is_refused():
