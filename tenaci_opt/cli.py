@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -262,6 +263,8 @@ def cmd_calibrate(args) -> int:
     print(f"{args.log}: fitted to {len(log.cycles)} cycles; present-position residual "
           f"{fit.rms_rad * 1000:.2f} mrad rms (was {fit.rms_rad_before * 1000:.2f} with the "
           f"starting values), {fit.iterations} evaluations")
+    print("  per joint: " + ", ".join(f"joint {j + 1} {r * 1000:.2f}"
+                                      for j, r in enumerate(fit.rms_rad_per_joint)) + " mrad rms")
     print("[servo_model]   # paste into your robot file")
     for f in dataclass_fields(ServoParams):
         value = getattr(fit.params, f.name)
@@ -476,13 +479,20 @@ def main(argv: list[str] | None = None) -> int:
         logger.addHandler(handler)
         logger.setLevel(logging.INFO if args.verbose == 1 else logging.DEBUG)
     try:
-        return args.handler(args)
+        code = args.handler(args)
+        sys.stdout.flush()  # here, so that a reader gone away is caught below, not at exit
+        return code
     except TenaciError as exc:
         print(f"tenaci-opt: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("tenaci-opt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`... | head`): the rest of the output has nowhere to go, and
+        # Python's own flush at exit would fail on it too
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

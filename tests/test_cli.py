@@ -29,3 +29,21 @@ def test_console_script_entry_point_runs():
         check=True,
     )
     assert "demo" in result.stdout
+
+
+def test_output_piped_into_a_reader_that_stops_early_is_no_traceback(tmp_path):
+    """`tenaci-opt ... | head -1` where head has gone before the output comes: the output is
+    dropped quietly, with the shell's exit status for a broken pipe, and the plan written."""
+    from .conftest import REPO
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "tenaci_opt.cli", "plan", str(REPO / "tasks" / "3-demo-day.toml"),
+         "--planner", "baseline", "--out", str(tmp_path / "plan.json")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # the reader is gone
+    code = process.wait(timeout=120)
+    err = process.stderr.read()
+    process.stderr.close()
+    assert code == 141 and "Traceback" not in err and "Exception" not in err, err
+    assert (tmp_path / "plan.json").stat().st_size > 1000
