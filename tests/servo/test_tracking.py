@@ -256,10 +256,10 @@ def test_a_pens_legs_onto_and_off_the_paper_keep_to_their_speed(arm):
             OptimiserSettings(pen_lift_speed=bad)
 
 
-def lift_mark_mm(arm, plan, params) -> float:
-    """The largest shape error (mm) of the marks the pen leaves as the plan lifts it off the
-    paper at the end: the servos as `params` model them, the goals compensated for the
-    nominal drawing model, as the trade-off streams them."""
+def compensated_shape_mm(arm, plan, params) -> tuple[np.ndarray, np.ndarray]:
+    """The times (stream time) and shape errors (mm) of the pen's marks: the servos as
+    `params` model them, the goals compensated for the nominal drawing model, as the
+    trade-off streams them."""
     band = [drawing_params(), params]
     streamed = stream_plan(plan, arm.limits, StreamSettings.for_servos(band[0]))
     tip_local = pen_tip_in_link5(arm, plan)
@@ -269,9 +269,15 @@ def lift_mark_mm(arm, plan, params) -> float:
     response = simulate(command, params, loads=loads[1])
     t, marks, strokes, _ = _ink(arm, plan, response, streamed.stream_time, 0.002)
     shape, _ = _shape_deviation(marks, strokes)
+    return t, shape * 1000
+
+
+def lift_mark_mm(arm, plan, params) -> float:
+    """The largest shape error (mm) of the marks the pen leaves as the plan lifts it off the
+    paper at the end (`compensated_shape_mm`)."""
+    t, shape = compensated_shape_mm(arm, plan, params)
     lift = next(k for k, s in enumerate(plan.stages) if s.name.endswith("lift off"))
-    lifted = plan.stage_starts[lift]
-    return float(shape[t >= lifted].max() * 1000)
+    return float(shape[t >= plan.stage_starts[lift]].max())
 
 
 def test_a_pen_lifting_fast_leaves_the_paper_before_the_arm_springs_back(arm):
@@ -290,21 +296,12 @@ def test_a_pen_lifting_fast_leaves_the_paper_before_the_arm_springs_back(arm):
 
 def landing_tail_mm(arm, plan, params) -> float:
     """The largest shape error (mm) of the marks the pen leaves in the first 0.1 s after the
-    plan lands it on the first stroke (the servos trail the plan): the servos as `params`
-    model them, the goals compensated for the nominal drawing model, as the trade-off
-    streams them."""
-    band = [drawing_params(), params]
-    streamed = stream_plan(plan, arm.limits, StreamSettings.for_servos(band[0]))
-    tip_local = pen_tip_in_link5(arm, plan)
-    loads = [plan_loads(arm, plan, streamed.stream_time, p, tip_local) for p in band]
-    command = compensated(streamed.command,
-                          loads[0].at(streamed.command.t + streamed.arrival_lag), band[0])
-    response = simulate(command, params, loads=loads[1])
-    t, marks, strokes, _ = _ink(arm, plan, response, streamed.stream_time, 0.002)
-    shape, _ = _shape_deviation(marks, strokes)
+    plan lands it on the first stroke, the servos trailing the plan
+    (`compensated_shape_mm`)."""
+    t, shape = compensated_shape_mm(arm, plan, params)
     landing = next(k for k, s in enumerate(plan.stages) if s.name.endswith("pen down"))
     landed = plan.stage_ends[landing]
-    return float(shape[(t >= landed) & (t < landed + 0.1)].max() * 1000)
+    return float(shape[(t >= landed) & (t < landed + 0.1)].max())
 
 
 def test_a_pen_landing_slowly_leaves_no_tail_where_the_servos_lag_unequally(arm):
