@@ -243,8 +243,8 @@ def cmd_show_run(args) -> int:
 
 def _toml_number(value) -> str:
     """A number as a robot file reads it back: an integer stays one (1000000, not 1e+06)."""
-    if isinstance(value, int):
-        return str(value)
+    if isinstance(value, int):  # a bool too: the robot file reads quantise as 0 or 1
+        return str(int(value))
     return repr(float(f"{value:.6g}"))
 
 
