@@ -12,6 +12,7 @@ from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
 from tenaci_opt.hardware.execute.errors import ExecutionFault
 from tenaci_opt.hardware.execute.executor import Executor, ExecutorSettings
 from tenaci_opt.hardware.execute.run_log import load_run_log
+from tenaci_opt.pipeline import _fingers_cleared
 from tenaci_opt.planners import get_planner
 from tenaci_opt.planners.gripper_schedule import (
     SQUEEZE,
@@ -19,6 +20,7 @@ from tenaci_opt.planners.gripper_schedule import (
     clear_opening,
     pregrasp_opening,
     schedule_gripper,
+    stretches_touching,
 )
 from tenaci_opt.planners.task_problem import task_problem
 from tenaci_opt.plans.plan import GripperAction
@@ -152,7 +154,18 @@ def test_an_opening_past_the_fingers_travel_fails_verification(plan_2a, arm, pla
     assert grasp.gripper == pytest.approx(-0.010)
 
 
-def test_fingers_that_would_touch_are_planned_again_at_their_narrow_opening(arm, planned):
+@pytest.fixture(scope="module")
+def first_pass_2c(arm):
+    """The stack task posed for the optimiser, and its plan with the program's openings, as
+    the first pass has them."""
+    planner = get_planner("optimised")
+    posed = task_problem(load_task(TASK_2C), planner, arm, planner.default_period,
+                         planner.default_margin)
+    return posed, planner.plan(posed.problem)
+
+
+def test_fingers_that_would_touch_are_planned_again_at_their_narrow_opening(arm, planned,
+                                                                            first_pass_2c):
     """On the stack, the optimiser's retreat from cube 2, planned with the program's open
     fingers, turns them: opening only as far as the next grasp needs, they would catch the
     cube. The verification sees that at the openings the fingers pass through. The task is
@@ -163,10 +176,7 @@ def test_fingers_that_would_touch_are_planned_again_at_their_narrow_opening(arm,
     assert plan.verification.passed
     stretches = plan.settings["gripper"]["planned_narrow"]
     assert stretches and not plan.settings["gripper"]["program_openings"]
-    planner = get_planner("optimised")
-    posed = task_problem(load_task(TASK_2C), planner, arm, planner.default_period,
-                         planner.default_margin)
-    first = planner.plan(posed.problem)  # the program's openings, as the first pass has them
+    _, first = first_pass_2c
     narrow = schedule_gripper(first, arm, task.scene, "fast")
     verdict = verify_plan(narrow, arm, task.scene, margin=0.005)
     assert not verdict.passed
@@ -179,6 +189,28 @@ def test_fingers_that_would_touch_are_planned_again_at_their_narrow_opening(arm,
     assert plan.whole_time < wide.whole_time
     for k in stretches:
         assert plan.stages[k].gripper < wide.stages[k].gripper  # not open all the way
+
+
+def test_a_second_pass_whose_fingers_still_touch_keeps_the_programs_opening(arm,
+                                                                           first_pass_2c):
+    """Where planning again at the narrow opening does not give a plan that verifies, the
+    stretches keep the program's opening, and the plan says so."""
+    posed, first = first_pass_2c
+
+    class SamePaths:
+        """The first pass's plan again, whatever the openings: its fingers still touch."""
+
+        def plan(self, problem):
+            return first
+
+    narrow = schedule_gripper(first, arm, posed.scene, "fast")
+    verdict = verify_plan(narrow, arm, posed.scene, margin=0.005)
+    touching = stretches_touching(narrow, arm, posed.scene, verdict)
+    assert touching and not verdict.passed
+    plan, verdict = _fingers_cleared(posed, SamePaths(), first, narrow, touching, 0.005)
+    assert verdict.passed, verdict.summary
+    assert "planned_narrow" not in plan.settings["gripper"]
+    assert plan.settings["gripper"]["program_openings"] == sorted(touching)
 
 
 def _run(arm, plan, tmp_path, **emulated):
