@@ -269,7 +269,9 @@ def cmd_calibrate(args) -> int:
     for f in dataclass_fields(ServoParams):
         value = getattr(fit.params, f.name)
         note = "" if f.name not in fit.fitted else \
-            "   # fitted per joint" if f.name in PER_JOINT_FITTED else "   # fitted"
+            "   # fitted" if f.name not in PER_JOINT_FITTED else "   # fitted per joint" + (
+                f"; joint {', '.join(map(str, fit.stood))} kept: it did not move"
+                if fit.stood else "")
         text = f"[{', '.join(map(_toml_number, value))}]" if isinstance(value, tuple) \
             else _toml_number(value)
         print(f"{f.name} = {text}{note}")

@@ -31,6 +31,9 @@ from .model import CommandStream, simulate
 FITTED = ("position_gain", "velocity_time_constant", "latency", "backlash")
 PER_JOINT_FITTED = ("position_gain", "velocity_time_constant")
 UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets the sag
+# rad a joint's goals must span for its own gain and time constant to show in its readings;
+# a joint that stood keeps its starting values
+MOVED = 0.05
 _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3),
            "latency": (0.0, 0.05), "backlash": (0.0, 0.03), "stall_torque": (0.5, 20.0)}
 
@@ -68,6 +71,7 @@ class CalibrationFit:
     iterations: int
     fitted: tuple[str, ...] = FITTED  # the parameters it fitted (`PER_JOINT_FITTED` per joint)
     rms_rad_per_joint: tuple[float, ...] = ()  # the residual of each joint, after the fit
+    stood: tuple[int, ...] = ()  # joints (1-based) that did not move: their own values kept
 
 
 @dataclass(frozen=True)
@@ -76,9 +80,10 @@ class _Unknown:
     joint: int | None  # 0-based; None: one value for every joint
 
 
-def _unknowns(names, joints: int) -> list[_Unknown]:
+def _unknowns(names, moved: np.ndarray) -> list[_Unknown]:
+    per_joint = np.flatnonzero(moved).tolist()
     return [_Unknown(name, j) for name in names
-            for j in (range(joints) if name in PER_JOINT_FITTED else (None,))]
+            for j in (per_joint if name in PER_JOINT_FITTED else (None,))]
 
 
 def _params_of(start: ServoParams, unknowns: list[_Unknown], x, joints: int) -> ServoParams:
@@ -112,15 +117,17 @@ def _residuals(log: ServoLog, params: ServoParams, loads: LoadTimeline | None) -
 
 def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
                     arm: Arm | None = None) -> CalibrationFit:
-    """The parameters in `FITTED` (`PER_JOINT_FITTED` per joint) that best explain the log,
-    the rest kept from `start`. Given the arm, gravity loads the joints at the poses read, and
-    the stall torque, which sets how far they sag, is fitted as well."""
+    """The parameters in `FITTED` (`PER_JOINT_FITTED` per joint, on the joints that moved)
+    that best explain the log, the rest kept from `start`. Given the arm, gravity loads the
+    joints at the poses read, and the stall torque, which sets how far they sag, is fitted as
+    well."""
     start = start or ServoParams()
     joints = log.measured.shape[1]
     names = FITTED + (UNDER_GRAVITY if arm is not None else ())
     loads = None if arm is None else LoadTimeline(
         log.measured_t, joint_loads(arm, log.measured, log.measured_t, start))
-    unknowns = _unknowns(names, joints)
+    moved = np.ptp(log.command.goals, axis=0) > MOVED
+    unknowns = _unknowns(names, moved)
     x0 = np.array([start.joint_values(u.name, joints)[u.joint] if u.joint is not None
                    else start.mean(u.name) for u in unknowns], float)
     lower = np.array([_BOUNDS[u.name][0] for u in unknowns])
@@ -138,4 +145,5 @@ def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
     return CalibrationFit(_params_of(start, unknowns, result.x, joints),
                           float(np.sqrt(np.mean(result.fun**2))),
                           float(np.sqrt(np.mean(before**2))), int(result.nfev), names,
-                          tuple(float(v) for v in per_joint))
+                          tuple(float(v) for v in per_joint),
+                          tuple(int(j) + 1 for j in np.flatnonzero(~moved)))

@@ -145,6 +145,24 @@ def test_calibration_tells_the_joints_apart():
     assert fit.rms_rad == pytest.approx(np.sqrt(np.mean(np.square(fit.rms_rad_per_joint))))
 
 
+def test_a_joint_that_stood_keeps_its_own_values():
+    """A log in which joint 1 never moved says nothing of its gain or time constant: they
+    keep their starting values, and the fit says which joint stood."""
+    truth = ServoParams(position_gain=(15.0, 30.0, 20.0, 26.0), latency=0.003)
+    log = excited_log(truth)
+    goals = log.command.goals.copy()
+    goals[:, 0] = 0.1
+    command = CommandStream(log.command.t, goals, log.command.registers)
+    response = simulate(command, truth, q0=goals[0])
+    still = ServoLog(command, log.measured_t, response.at(log.measured_t))
+    start = ServoParams(position_gain=22.1)
+    fit = fit_servo_model(still, start)
+    assert fit.stood == (1,)
+    assert fit.params.joint_values("position_gain", 4)[0] == 22.1
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4)[1:],
+                               (30.0, 20.0, 26.0), rtol=0.03)
+
+
 def test_a_log_with_missing_joints_or_unordered_times_is_refused():
     log = excited_log(ServoParams())
     with pytest.raises(InvalidInputError, match="a column per joint"):
