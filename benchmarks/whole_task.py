@@ -54,7 +54,9 @@ def execute(arm: Arm, plan, scene, folder: Path) -> tuple[float | None, str]:
         except ExecutionFault as exc:
             return None, f"stopped: {exc}"
     late = sum("after the plan has it done" in e for e in summary.events)
-    return summary.plan_s, f"{late} gripper waits"
+    # the executed time counts the host's stalls too: the note says how much of it they were
+    stalls = f", host stalls {summary.host_stall_s:.2f} s" if summary.host_stall_s else ""
+    return summary.plan_s, f"{late} gripper waits{stalls}"
 
 
 def main():

@@ -261,13 +261,37 @@ def test_the_executor_times_out_on_a_grip_that_never_comes(arm, plan_2a, tmp_pat
 
 
 def test_the_whole_task_takes_the_time_its_plan_says(arm, plan_2a, tmp_path):
+    """The plan's whole-task time is the arm's, within 2%. A loaded test machine may stall
+    the executor for whole periods; that time is the host's, and the run reports it."""
     summary = _run(arm, plan_2a, tmp_path)
     assert summary.completed
-    assert summary.plan_s == pytest.approx(plan_2a.whole_time, rel=0.02)
+    assert summary.plan_s - summary.host_stall_s == pytest.approx(plan_2a.whole_time,
+                                                                  rel=0.02)
     late = [e for e in summary.events if "after the plan has it done" in e]
     assert len(late) <= 1, late
     # the motion time alone would be far off
     assert abs(plan_2a.duration / summary.plan_s - 1) > 0.1
+
+
+def test_a_host_stall_is_counted_apart_from_the_plans_time(arm, plan_2a, tmp_path,
+                                                         monkeypatch):
+    """The host stalling 0.1 s in the middle of a plan: the schedule moves on from then, and
+    the summary counts the stall in `host_stall_s`."""
+    grasp = replace(plan_2a, stages=plan_2a.stages[:2])
+    write = Executor._write_goals
+    writes = []
+
+    def stalling(self, goal):
+        writes.append(goal)
+        if len(writes) == 40:
+            time.sleep(0.1)
+        return write(self, goal)
+
+    monkeypatch.setattr(Executor, "_write_goals", stalling)
+    summary = _run(arm, grasp, tmp_path)
+    assert summary.completed and len(writes) > 40
+    assert 0.08 <= summary.host_stall_s <= summary.plan_s
+    assert "the host stalled" in "\n".join(summary.lines())
 
 
 def test_a_plan_with_no_timing_still_runs(arm, plan_2a, tmp_path):

@@ -304,8 +304,10 @@ class Executor:
             if written - scheduled > period:
                 # The host stalled past a whole period: the schedule moves on from now, so the
                 # goals stay continuous (catching up would write a burst the servos cannot
-                # follow); the lateness still counts in the jitter.
+                # follow); the lateness still counts in the jitter, and in the stalls.
                 base += written - scheduled
+                self._stats.stalled[segment.name] = (self._stats.stalled.get(segment.name, 0.0)
+                                                     + written - scheduled)
             goal = segment.goal_written(k)
             self._write_goals(goal)
             write_s = time.monotonic() - written

@@ -27,6 +27,9 @@ class RunSummary:
     fault_kind: str | None = None
     dry_run: bool = False
     plan_s: float | None = None  # s from the plan's first goal to its last: the whole task
+    # s of plan_s the schedule moved on past the host's stalls (a write a period late or more):
+    # the computer's time, not the plan's
+    host_stall_s: float = 0.0
 
     def lines(self) -> list[str]:
         status = "completed" if self.completed else f"STOPPED ({self.fault_kind})"
@@ -38,7 +41,10 @@ class RunSummary:
                     f"{self.worst_tracking_rad:.4f} rad (servo {self.worst_tracking_servo})"
                     if self.worst_tracking_servo is not None else "n/a")]
         if self.plan_s is not None:
-            text.append(f"the plan ran {self.plan_s:.2f} s, from its first goal to its last")
+            stalled = (f", {self.host_stall_s:.2f} s of it the host stalled"
+                       if self.host_stall_s > 0 else "")
+            text.append(f"the plan ran {self.plan_s:.2f} s, from its first goal to its last"
+                        + stalled)
         if self.final_error_rad is not None:
             text.append(f"final position off the plan's end: {self.final_error_rad:.4f} rad")
         text.append(f"retries: {self.retries}; events: {len(self.events)}")
@@ -59,6 +65,7 @@ class RunStats:
     reads: int = 0
     cycles: int = 0
     written: dict[str, list[float]] = field(default_factory=dict)  # segment: first, last
+    stalled: dict[str, float] = field(default_factory=dict)  # segment: s its schedule slipped
 
     def plan_seconds(self, period: float) -> float | None:
         """s from the plan's first goal written to its last, and the period that one takes:
@@ -79,6 +86,6 @@ class RunStats:
             jitter_p99_ms=float(np.percentile(jitter, 99)),
             late_cycles=int(np.sum(jitter > 500 * period)), retries=retries,
             final_error_rad=final_error_rad, events=events,
-            plan_s=self.plan_seconds(period),
+            plan_s=self.plan_seconds(period), host_stall_s=self.stalled.get("plan", 0.0),
             fault=None if fault is None else fault[1],
             fault_kind=None if fault is None else fault[0], dry_run=dry_run)
