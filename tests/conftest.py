@@ -12,6 +12,19 @@ DATA = Path(__file__).parent / "data"
 REPO = Path(__file__).parent.parent
 
 
+# the tests that run in real time, against the bus emulator: all on one worker, one after
+# another (`--dist loadgroup`), so that each has the other, CPU-bound worker beside it and
+# never another real-time test (docs/testing.md)
+REAL_TIME = ("hardware/", "test_cli_execute.py", "test_gripper_timing.py", "test_notebooks.py")
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        where = item.path.relative_to(Path(__file__).parent).as_posix()
+        if where.startswith(REAL_TIME):
+            item.add_marker(pytest.mark.xdist_group("real-time"))
+
+
 @pytest.fixture(scope="session")
 def arm() -> Arm:
     return Arm.default()
