@@ -254,7 +254,7 @@ def cmd_calibrate(args) -> int:
     from .hardware.execute.run_log import load_run_log
     from .robot.robot_file import load_servo_model
     from .servo import ServoParams
-    from .servo.calibrate import PER_JOINT_FITTED, fit_servo_model
+    from .servo.calibrate import fit_servo_model
 
     log = load_run_log(args.log)
     start = load_servo_model(args.robot) if args.robot else ServoParams(
@@ -268,14 +268,22 @@ def cmd_calibrate(args) -> int:
     print("[servo_model]   # paste into your robot file")
     for f in dataclass_fields(ServoParams):
         value = getattr(fit.params, f.name)
-        note = "" if f.name not in fit.fitted else \
-            "   # fitted" if f.name not in PER_JOINT_FITTED else "   # fitted per joint" + (
-                f"; joint {', '.join(map(str, fit.stood))} kept: it did not move"
-                if fit.stood else "")
         text = f"[{', '.join(map(_toml_number, value))}]" if isinstance(value, tuple) \
             else _toml_number(value)
-        print(f"{f.name} = {text}{note}")
+        print(f"{f.name} = {text}{_fit_note(f.name, fit)}")
     return 0
+
+
+def _fit_note(name: str, fit) -> str:
+    """What the calibration did with a parameter, as a comment for the robot file."""
+    from .servo.calibrate import PER_JOINT_FITTED
+
+    if name not in fit.fitted:
+        return ""
+    if name not in PER_JOINT_FITTED:
+        return "   # fitted"
+    stood = f"; joint {', '.join(map(str, fit.stood))} kept: it did not move" if fit.stood else ""
+    return "   # fitted per joint" + stood
 
 
 def cmd_batch(args) -> int:

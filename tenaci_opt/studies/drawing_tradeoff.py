@@ -47,7 +47,7 @@ PEN_LEG_TOLERANCE = 0.00001  # m: the pen comes down onto its stroke and leaves 
 # unequal lags mark a tail of up to 1.4 mm in the band's worst case (benchmarks/RESULTS.md)
 PEN_LEG_SPEED = 0.02
 # m/s it leaves the paper: as the tip lifts, the arm springs back from the drag it carried, and
-# lifting slower keeps the tip inking through the spring-back (benchmarks/RESULTS.md)
+# a faster lift takes the tip out of the ink before the spring-back marks (benchmarks/RESULTS.md)
 PEN_LIFT_SPEED = 0.04
 SCALE_ROUNDS = 14  # of bisecting the baseline's time scale for a time on the arm: within 0.1%
 PACE_STEPS = 6  # halvings (in log scale) of a stroke's pace between 0.1 and 1: within 4%
