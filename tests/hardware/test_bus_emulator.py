@@ -217,7 +217,7 @@ def test_the_emulator_process_is_asked_only_while_it_runs():
 
 @pytest.mark.parametrize("text, fault", [
     ("overload:12@2.5", Fault("overload", 12, 2.5)),
-    ("drop:13@1x3", Fault("drop", 13, 1.0, 3)),
+    ("drop:13@1x3", Fault("drop", 13, 1.0, 3)), ("late:12@0.5x2", Fault("late", 12, 0.5, 2)),
     ("electrical-shock:11@0", Fault("electrical-shock", 11, 0.0)),
 ])
 def test_fault_syntax(text, fault):
@@ -246,6 +246,16 @@ def test_a_velocity_based_profile_runs_at_its_profile_velocity(bus):
     assert abs(read(packets, port, 1, 132) - 2448) <= 8
 
 
+class _QuietPort:
+    """A port on which nothing arrives between tries."""
+
+    def clearPort(self):  # noqa: N802 (the SDK's name)
+        pass
+
+    def getBytesAvailable(self):  # noqa: N802 (the SDK's name)
+        return 0
+
+
 class _FlakyPackets:
     """A packet handler whose Hardware Error Status reads fail `failures` times first."""
 
@@ -258,13 +268,16 @@ class _FlakyPackets:
             return 0, COMM_RX_TIMEOUT, 0
         return 0x20, COMM_SUCCESS, 0x80
 
+    def getTxRxResult(self, result):  # noqa: N802 (the SDK's name)
+        return "no status packet"
+
 
 @pytest.mark.parametrize("failures, named", [(2, "overload"),
                                              (4, "could not be read")])
 def test_the_hardware_error_is_read_with_retries(failures, named):
     from tenaci_opt.hardware.execute.errors import HardwareError
 
-    bus = ServoBus(None, {12: "joint 2"}, retries=3)
+    bus = ServoBus(_QuietPort(), {12: "joint 2"}, retries=3)
     bus.packets = _FlakyPackets(failures)
     with pytest.raises(HardwareError, match=rf"servo 12 \(joint 2\) reports a hardware error: "
                                             rf".*{named}"):

@@ -41,7 +41,7 @@ from ..packets import (
     status_packet,
 )
 from .emulated_servo import RAD_PER_TICK, EmulatedServo
-from .faults import Fault
+from .faults import LATE_S, Fault
 
 BROADCAST = 0xFE
 PING, READ, WRITE, REBOOT = 0x01, 0x02, 0x03, 0x08
@@ -64,6 +64,7 @@ class Received:
 class _ReplyFaults:
     drop: int = 0
     corrupt: int = 0
+    late: int = 0
     vanished: bool = False
 
 
@@ -212,6 +213,8 @@ class BusEmulator:
                 replies.drop += fault.count
             elif fault.kind == "crc":
                 replies.corrupt += fault.count
+            elif fault.kind == "late":
+                replies.late += fault.count
             elif fault.kind == "vanish":
                 replies.vanished = True
             elif fault.kind == "stall":
@@ -236,12 +239,14 @@ class BusEmulator:
             return
         corrupt = replies.corrupt > 0
         replies.corrupt -= int(corrupt)
+        late = replies.late > 0
+        replies.late -= int(late)
         if servo.hardware_error:
             error |= ALERT
         packet = status_packet(servo.id, error, params, corrupt_crc=corrupt)
         self._outbox.append(packet)
         self._outbox_delay += servo.value("return_delay_time") * 2e-6 + self._wire_time(
-            len(packet))
+            len(packet)) + LATE_S * late
 
     def _send_replies(self):
         """The replies of one instruction, when the last would have left the bus (one sleep:

@@ -4,7 +4,8 @@ Written `KIND:ID@T` or `KIND:ID@TxN` (T in seconds from the first Goal Position 
 receives with torque on, that is from the start of the motion; N replies, default 1):
 
 - `drop`: the servo does not answer its next N instructions; `crc`: its next N replies carry a
-  wrong CRC; `vanish`: it never answers again (a cable pulled);
+  wrong CRC; `late`: its next N replies come `LATE_S` late, after the host has stopped waiting
+  (a stalled host or USB adapter); `vanish`: it never answers again (a cable pulled);
 - `stall`: the joint stops where it is with torque on (blocked by something);
 - a hardware error: `overload`, `overheating`, `voltage`, `encoder`, `electrical-shock`: the
   servo sets that Hardware Error Status bit and shuts down (torque off) until rebooted.
@@ -21,9 +22,11 @@ from ...core.errors import InvalidInputError
 
 HARDWARE_KINDS = {"voltage": 0x01, "overheating": 0x04, "encoder": 0x08,
                   "electrical-shock": 0x10, "overload": 0x20}
-REPLY_KINDS = ("drop", "crc", "vanish")
+REPLY_KINDS = ("drop", "crc", "late", "vanish")
+# later than the host waits for a reply (the executor: about 10 ms; the SDK alone: 34 ms)
+LATE_S = 0.05
 KINDS = (*REPLY_KINDS, "stall", *HARDWARE_KINDS)
-FaultKind = Literal["drop", "crc", "vanish", "stall", "voltage", "overheating", "encoder",
+FaultKind = Literal["drop", "crc", "late", "vanish", "stall", "voltage", "overheating", "encoder",
                     "electrical-shock", "overload"]
 _SYNTAX = re.compile(r"^(?P<kind>[a-z-]+):(?P<id>\d+)@(?P<at>[0-9.]+)(?:x(?P<count>\d+))?$")
 
@@ -33,7 +36,7 @@ class Fault:
     kind: FaultKind
     servo: int
     at: float  # s from the start of the motion
-    count: int = 1  # replies affected (drop, crc)
+    count: int = 1  # replies affected (drop, crc, late)
 
     def __post_init__(self):
         if self.kind not in KINDS:

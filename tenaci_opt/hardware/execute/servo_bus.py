@@ -17,6 +17,10 @@ from .errors import CommunicationError, ExecutionError, HardwareError
 
 # One sync read covers Moving (122) to Present Position (132-135).
 STATE_ADDRESS, STATE_LENGTH = 122, 14
+# After a try that failed, the line must stay quiet this long (up to DRAIN_MAX_S) before the
+# next instruction, and what came meanwhile is thrown away: the SDK takes any reply from the
+# right servo id, so a late reply would be read as the answer to the next instruction.
+QUIET_S, DRAIN_MAX_S = 0.02, 0.2
 
 
 @dataclass(frozen=True)
@@ -51,18 +55,39 @@ class ServoBus:
         label = self.names.get(servo_id)
         return f"servo {servo_id} ({label})" if label else f"servo {servo_id}"
 
+    def drain(self):
+        """Wait until the line has been quiet for QUIET_S, throwing away what arrives."""
+        deadline = time.monotonic() + DRAIN_MAX_S
+        while True:
+            self.port.clearPort()
+            time.sleep(QUIET_S)
+            if not self.port.getBytesAvailable() or time.monotonic() >= deadline:
+                self.port.clearPort()
+                return
+
+    def _tried(self, call, what: str):
+        """call() -> (value, comm result, error byte, the servo that did not answer or None),
+        tried up to retries + 1 times: each failure reported, the line drained before each
+        retry and after a success that needed one (the failed tries' replies may still come).
+        (value, error byte); CommunicationError after the last try."""
+        for attempt in range(self.retries + 1):
+            value, result, error, failed = call()
+            if result == COMM_SUCCESS:
+                if attempt:
+                    self.drain()
+                return value, error
+            self.on_retry(failed, f"{what}: {self.packets.getTxRxResult(result)}")
+            if attempt < self.retries:
+                self.drain()
+        who = self.name(failed) if failed is not None else "the bus"
+        raise CommunicationError(failed, f"{who} {what}: no valid reply after "
+                                         f"{self.retries + 1} tries "
+                                         f"({self.packets.getTxRxResult(result)})")
+
     def _transact(self, servo_id: int, what: str, call):
         """call() -> (value, comm result, error byte), retried on communication failures;
         raises on a hardware alert or a refused instruction."""
-        for _ in range(self.retries + 1):
-            value, result, error = call()
-            if result == COMM_SUCCESS:
-                break
-            self.on_retry(servo_id, f"{what}: {self.packets.getTxRxResult(result)}")
-        else:
-            raise CommunicationError(
-                servo_id, f"{self.name(servo_id)} {what}: no valid reply after "
-                          f"{self.retries + 1} tries ({self.packets.getTxRxResult(result)})")
+        value, error = self._tried(lambda: (*call(), servo_id), what)
         self._check_error(servo_id, error, what)
         return value
 
@@ -77,12 +102,12 @@ class ServoBus:
         """A reply carried the alert bit: which error it is (Hardware Error Status, read with
         the same retries as any read; the alert itself is expected here)."""
         address = table.item("hardware_error_status").address
-        for _ in range(self.retries + 1):
-            bits, result, _ = self.packets.read1ByteTxRx(self.port, servo_id, address)
-            if result == COMM_SUCCESS:
-                what = table.describe_hardware_error(bits)
-                break
-        else:
+        try:
+            bits, _ = self._tried(lambda: (*self.packets.read1ByteTxRx(self.port, servo_id,
+                                                                       address), servo_id),
+                                  "reading hardware_error_status")
+            what = table.describe_hardware_error(bits)
+        except CommunicationError:
             bits, what = 0, "its Hardware Error Status could not be read"
         raise HardwareError(servo_id, bits, f"{self.name(servo_id)} reports a hardware error: "
                                             f"{what}; it has shut down (torque off) until it "
@@ -92,11 +117,12 @@ class ServoBus:
 
     def ping(self, servo_id: int) -> int | None:
         """The servo's model number, or None if it does not answer."""
-        for _ in range(self.retries + 1):
-            model, result, error = self.packets.ping(self.port, servo_id)
-            if result == COMM_SUCCESS:
-                return model
-        return None
+        try:
+            model, _ = self._tried(lambda: (*self.packets.ping(self.port, servo_id), servo_id),
+                                   "ping")
+        except CommunicationError:
+            return None
+        return model
 
     def read(self, servo_id: int, name: str) -> int:
         entry = table.item(name)
@@ -155,26 +181,21 @@ class ServoBus:
         """Moving, Present Velocity and Present Position of `ids`, in one Sync Read (the
         SDK's instruction and per-servo receive, keeping each reply's error byte)."""
         ids = tuple(ids)
-        for _ in range(self.retries + 1):
+
+        def sync_read():
             result = self.packets.syncReadTx(self.port, STATE_ADDRESS, STATE_LENGTH, list(ids),
                                              len(ids), False)
-            replies, failed = [], None
-            if result == COMM_SUCCESS:
-                for servo_id in ids:
-                    data, result, error = self.packets.readRx(self.port, servo_id,
-                                                              STATE_LENGTH)
-                    if result != COMM_SUCCESS:
-                        failed = servo_id
-                        break
-                    replies.append((servo_id, bytes(data), error, self.clock()))
-            if result == COMM_SUCCESS:
-                break
-            self.on_retry(failed, f"sync read: {self.packets.getTxRxResult(result)}")
-        else:
-            who = self.name(failed) if failed is not None else "the bus"
-            raise CommunicationError(failed, f"{who}: sync read got no valid reply after "
-                                             f"{self.retries + 1} tries "
-                                             f"({self.packets.getTxRxResult(result)})")
+            if result != COMM_SUCCESS:
+                return None, result, 0, None
+            replies = []
+            for servo_id in ids:
+                data, result, error = self.packets.readRx(self.port, servo_id, STATE_LENGTH)
+                if result != COMM_SUCCESS:
+                    return None, result, 0, servo_id
+                replies.append((servo_id, bytes(data), error, self.clock()))
+            return replies, result, 0, None
+
+        replies, _ = self._tried(sync_read, "sync read")
         for servo_id, _, error, _ in replies:
             self._check_error(servo_id, error, "the state read")
         moving = np.array([data[0] for _, data, _, _ in replies], bool)
