@@ -420,8 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     emulate.add_argument("--at", help="a plan file: start the servos at its start")
     emulate.add_argument("--fault", action="append", default=[],
                          help="inject a fault, KIND:ID@SECONDS[xCOUNT] from the motion's start, "
-                              "e.g. overload:12@2.5, drop:13@1x3, crc:11@1, vanish:14@2, "
-                              "stall:12@1 (repeatable)")
+                              "e.g. overload:12@2.5, drop:13@1x3, crc:11@1, late:12@1x2, "
+                              "vanish:14@2, stall:12@1 (repeatable)")
     emulate.add_argument("--record", help="log every instruction packet received to this "
                                           "file (JSON lines: time, id, instruction, bytes)")
     emulate.add_argument("--grip-width", type=values.grip_width, default=0.025,
