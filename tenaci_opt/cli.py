@@ -183,7 +183,7 @@ def cmd_execute(args) -> int:
     settings = ExecutorSettings(
         port=args.port, baud_rate=args.baud, period=args.period,
         max_tracking_error=args.max_tracking_error, move_to_start=args.move_to_start,
-        compensate=not args.no_compensate,
+        compensate=not args.no_compensate, retries=args.retries,
         dry_run=args.dry_run, allow_unverified=args.allow_unverified,
         allow_other_robot=args.allow_other_robot, progress=sys.stderr.isatty())
     log_path = free_log_path(args.log)
@@ -407,6 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
                               "modelled sag and backlash (docs/servo-model.md)")
     execute.add_argument("--max-tracking-error", type=values.positive, default=0.15,
                          help="rad a joint may lag where it should be before the run stops")
+    execute.add_argument("--retries", type=values.retries, default=3,
+                         help="times a transaction is tried again when its reply does not "
+                              "come or comes corrupt, before the run stops (default 3; 0-10)")
     execute.add_argument("--allow-unverified", action="store_true",
                          help="run a plan that has no verification or failed it")
     execute.add_argument("--allow-other-robot", action="store_true",

@@ -22,6 +22,9 @@ from tenaci_opt.robot.robot_file import load_servo_model
 from .conftest import REPO
 
 TASK_2A = REPO / "tasks" / "2a-demo-day.toml"
+# runs that reach the emulator allow the tries the executor's fault tests do: a loaded
+# machine can hold the emulator's replies past their timeout (docs/testing.md)
+TRIES = ("--retries", "6")
 
 
 def run(capsys, *argv):
@@ -76,6 +79,14 @@ def test_a_baud_rate_the_sdk_refuses(plan_file, tmp_path, capsys):
         assert emulator.packets() == []
 
 
+@pytest.mark.parametrize("value", ["11", "-1", "two"])
+def test_retries_out_of_range(plan_file, tmp_path, capsys, value):
+    with pytest.raises(SystemExit) as stopped:
+        main(["execute", str(plan_file), "--port", "/dev/null", "--retries", value])
+    assert stopped.value.code == 2
+    assert "--retries" in capsys.readouterr().err
+
+
 def test_a_file_that_is_not_a_plan(tmp_path, capsys):
     bogus = tmp_path / "notes.json"
     bogus.write_text('{"hello": 1}')
@@ -95,7 +106,7 @@ def test_the_emulator_program_and_a_dry_run_against_it(plan_file, tmp_path):
         assert line.startswith("emulated bus on /dev/")
         port = line.split()[3]
         dry = subprocess.run([sys.executable, "-m", "tenaci_opt.cli", "execute",
-                              str(plan_file), "--allow-unverified", "--port", port,
+                              str(plan_file), "--allow-unverified", "--port", port, *TRIES,
                               "--dry-run", "--log",
                               str(tmp_path / "dry.log")], capture_output=True, text=True,
                              timeout=120)
@@ -103,7 +114,8 @@ def test_the_emulator_program_and_a_dry_run_against_it(plan_file, tmp_path):
         assert "run completed (dry run: nothing moved)" in dry.stdout
         # for real, the injected overload stops it: exit 3, the servo and the bit named
         real = subprocess.run([sys.executable, "-m", "tenaci_opt.cli", "execute",
-                               str(plan_file), "--allow-unverified", "--port", port, "--log",
+                               str(plan_file), "--allow-unverified", "--port", port, *TRIES,
+                               "--log",
                                str(tmp_path / "real.log")], capture_output=True, text=True,
                               timeout=120)
         assert real.returncode == 3
@@ -122,7 +134,8 @@ def test_ctrl_c_stops_the_arm_and_exits_non_zero(planned, tmp_path):
     try:
         port = emulate.stdout.readline().split()[3]
         execute = subprocess.Popen([sys.executable, "-m", "tenaci_opt.cli", "execute",
-                                    str(tmp_path / "plan.json"), "--port", port, "--log",
+                                    str(tmp_path / "plan.json"), "--port", port, *TRIES,
+                                    "--log",
                                     str(tmp_path / "run.log")], stderr=subprocess.PIPE,
                                    text=True)
         for _ in range(200):  # until the motion is under way
@@ -144,7 +157,7 @@ def test_ctrl_c_stops_the_arm_and_exits_non_zero(planned, tmp_path):
 def test_calibrate_prints_the_fitted_servo_model(plan_file, tmp_path, capsys):
     with EmulatorProcess(start_ticks={}) as emulator:
         code, out, err = run(capsys, "execute", plan_file, "--allow-unverified",
-                             "--port", emulator.path, "--move-to-start",
+                             "--port", emulator.path, "--move-to-start", *TRIES,
                              "--log", tmp_path / "run.log")
     assert code == 0, err
     code, out, _ = run(capsys, "calibrate", tmp_path / "run.log")

@@ -39,6 +39,17 @@ def whole(text: str) -> int:
     return value
 
 
+def retries(text: str) -> int:
+    """Tries again after a reply that does not come: 0 to 10."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value <= 10:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed 0 to 10 retries")
+    return value
+
+
 def band_samples(text: str) -> int:
     """Parameter sets of the servo model's band: 2 to 200."""
     value = whole(text)

@@ -21,6 +21,7 @@ from tenaci_opt.hardware.emulator.emulator import SYNC_WRITE, BusEmulator
 from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess, EmulatorProcessError
 from tenaci_opt.hardware.emulator.faults import Fault
 from tenaci_opt.hardware.execute.servo_bus import ServoBus
+from tenaci_opt.hardware.packets import status_packet
 
 
 def _served(emulator):
@@ -246,39 +247,38 @@ def test_a_velocity_based_profile_runs_at_its_profile_velocity(bus):
     assert abs(read(packets, port, 1, 132) - 2448) <= 8
 
 
-class _QuietPort:
-    """A port on which nothing arrives between tries."""
-
-    def clearPort(self):  # noqa: N802 (the SDK's name)
-        pass
-
-    def getBytesAvailable(self):  # noqa: N802 (the SDK's name)
-        return 0
-
-
 class _FlakyPackets:
-    """A packet handler whose Hardware Error Status reads fail `failures` times first."""
+    """A packet handler whose Hardware Error Status reads fail `failures` times first, and
+    whose line then holds `stale` late state replies of the same servo before the answer."""
 
-    def __init__(self, failures):
-        self.failures = failures
+    def __init__(self, failures, stale=0):
+        self.failures, self.stale = failures, stale
 
-    def read1ByteTxRx(self, port, servo_id, address):  # noqa: N802 (the SDK's name)
+    def readTx(self, port, servo_id, address, length):  # noqa: N802 (the SDK's name)
+        return COMM_SUCCESS
+
+    def rxPacket(self, port, fast_option):  # noqa: N802 (the SDK's name)
         if self.failures:
             self.failures -= 1
-            return 0, COMM_RX_TIMEOUT, 0
-        return 0x20, COMM_SUCCESS, 0x80
+            return [], COMM_RX_TIMEOUT
+        if self.stale:
+            self.stale -= 1
+            return status_packet(12, 0x80, bytes(14)), COMM_SUCCESS
+        return status_packet(12, 0x80, bytes([0x20])), COMM_SUCCESS
 
     def getTxRxResult(self, result):  # noqa: N802 (the SDK's name)
         return "no status packet"
 
 
-@pytest.mark.parametrize("failures, named", [(2, "overload"),
-                                             (4, "could not be read")])
-def test_the_hardware_error_is_read_with_retries(failures, named):
+@pytest.mark.parametrize("failures, stale, named", [(2, 0, "overload"),
+                                                    (4, 0, "could not be read"),
+                                                    (0, 2, "overload")])
+def test_the_hardware_error_is_read_with_retries(failures, stale, named):
+    """Retried on failures; a late reply of another length (a state read's) passed over."""
     from tenaci_opt.hardware.execute.errors import HardwareError
 
-    bus = ServoBus(_QuietPort(), {12: "joint 2"}, retries=3)
-    bus.packets = _FlakyPackets(failures)
+    bus = ServoBus(None, {12: "joint 2"}, retries=3)
+    bus.packets = _FlakyPackets(failures, stale)
     with pytest.raises(HardwareError, match=rf"servo 12 \(joint 2\) reports a hardware error: "
                                             rf".*{named}"):
         bus.raise_hardware_error(12)

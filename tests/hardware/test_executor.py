@@ -110,7 +110,7 @@ def whole_run(arm, plan, tmp_path_factory):
                                 str(folder / "wire.jsonl")], stdout=subprocess.PIPE, text=True)
     try:
         port = emulate.stdout.readline().split()[3]
-        executor = Executor(arm, ExecutorSettings(port=port), folder / "run.log", PARAMS)
+        executor = Executor(arm, ExecutorSettings(port=port, retries=6), folder / "run.log", PARAMS)
         summary = executor.run(plan)
     finally:
         emulate.send_signal(signal.SIGTERM)

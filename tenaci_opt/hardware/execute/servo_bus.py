@@ -1,6 +1,10 @@
 """The servos as the executor talks to them: the Dynamixel SDK's packet handler (Protocol
 2.0) on an open port, with bounded retries, typed errors, and the hardware alert checked on
-every status packet."""
+every status packet.
+
+The SDK takes any status packet from the right servo id as the reply. A reply that comes
+after its timeout would then answer the next instruction instead, so every reply read here
+must also be as long as the instruction's: one of another length is passed over."""
 
 from __future__ import annotations
 
@@ -10,6 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
+from dynamixel_sdk.protocol2_packet_handler import (
+    PKT_ERROR,
+    PKT_ID,
+    PKT_LENGTH_H,
+    PKT_LENGTH_L,
+    PKT_PARAMETER0,
+)
 
 from .. import control_table as table
 from ..packets import ALERT
@@ -17,10 +28,8 @@ from .errors import CommunicationError, ExecutionError, HardwareError
 
 # One sync read covers Moving (122) to Present Position (132-135).
 STATE_ADDRESS, STATE_LENGTH = 122, 14
-# After a try that failed, the line must stay quiet this long (up to DRAIN_MAX_S) before the
-# next instruction, and what came meanwhile is thrown away: the SDK takes any reply from the
-# right servo id, so a late reply would be read as the answer to the next instruction.
-QUIET_S, DRAIN_MAX_S = 0.02, 0.2
+STATUS_OVERHEAD = 4  # a status packet's LENGTH beyond its parameters: instruction, error, CRC
+WRITE_REPLY_BYTES = 11  # what the SDK waits for after a write: a status with no parameters
 
 
 @dataclass(frozen=True)
@@ -55,30 +64,44 @@ class ServoBus:
         label = self.names.get(servo_id)
         return f"servo {servo_id} ({label})" if label else f"servo {servo_id}"
 
-    def drain(self):
-        """Wait until the line has been quiet for QUIET_S, throwing away what arrives."""
-        deadline = time.monotonic() + DRAIN_MAX_S
+    def _reply(self, servo_id: int, params: int) -> tuple[bytes, int, int]:
+        """(parameters, comm result, error byte) of `servo_id`'s status packet with `params`
+        parameter bytes; packets of other servos or lengths are passed over."""
         while True:
-            self.port.clearPort()
-            time.sleep(QUIET_S)
-            if not self.port.getBytesAvailable() or time.monotonic() >= deadline:
-                self.port.clearPort()
-                return
+            packet, result = self.packets.rxPacket(self.port, False)
+            if result != COMM_SUCCESS:
+                return b"", result, 0
+            length = packet[PKT_LENGTH_L] | packet[PKT_LENGTH_H] << 8
+            if packet[PKT_ID] == servo_id and length == params + STATUS_OVERHEAD:
+                return (bytes(packet[PKT_PARAMETER0 + 1:PKT_PARAMETER0 + 1 + params]), result,
+                        packet[PKT_ERROR])
+
+    def _read_once(self, servo_id: int, address: int, size: int) -> tuple[int, int, int]:
+        """(unsigned value, comm result, error byte) of one Read."""
+        result = self.packets.readTx(self.port, servo_id, address, size)
+        if result != COMM_SUCCESS:
+            return 0, result, 0
+        data, result, error = self._reply(servo_id, size)
+        return int.from_bytes(data, "little"), result, error
+
+    def _write_once(self, servo_id: int, address: int, data: bytes) -> tuple[None, int, int]:
+        """(None, comm result, error byte) of one Write."""
+        result = self.packets.writeTxOnly(self.port, servo_id, address, len(data), list(data))
+        if result != COMM_SUCCESS:
+            return None, result, 0
+        self.port.setPacketTimeout(WRITE_REPLY_BYTES)
+        _, result, error = self._reply(servo_id, 0)
+        return None, result, error
 
     def _tried(self, call, what: str):
         """call() -> (value, comm result, error byte, the servo that did not answer or None),
-        tried up to retries + 1 times: each failure reported, the line drained before each
-        retry and after a success that needed one (the failed tries' replies may still come).
-        (value, error byte); CommunicationError after the last try."""
-        for attempt in range(self.retries + 1):
+        tried up to retries + 1 times, each failure reported. (value, error byte);
+        CommunicationError after the last try."""
+        for _ in range(self.retries + 1):
             value, result, error, failed = call()
             if result == COMM_SUCCESS:
-                if attempt:
-                    self.drain()
                 return value, error
             self.on_retry(failed, f"{what}: {self.packets.getTxRxResult(result)}")
-            if attempt < self.retries:
-                self.drain()
         who = self.name(failed) if failed is not None else "the bus"
         raise CommunicationError(failed, f"{who} {what}: no valid reply after "
                                          f"{self.retries + 1} tries "
@@ -103,8 +126,7 @@ class ServoBus:
         the same retries as any read; the alert itself is expected here)."""
         address = table.item("hardware_error_status").address
         try:
-            bits, _ = self._tried(lambda: (*self.packets.read1ByteTxRx(self.port, servo_id,
-                                                                       address), servo_id),
+            bits, _ = self._tried(lambda: (*self._read_once(servo_id, address, 1), servo_id),
                                   "reading hardware_error_status")
             what = table.describe_hardware_error(bits)
         except CommunicationError:
@@ -126,19 +148,15 @@ class ServoBus:
 
     def read(self, servo_id: int, name: str) -> int:
         entry = table.item(name)
-        reader = {1: self.packets.read1ByteTxRx, 2: self.packets.read2ByteTxRx,
-                  4: self.packets.read4ByteTxRx}[entry.size]
         value = self._transact(servo_id, f"reading {name}",
-                               lambda: reader(self.port, servo_id, entry.address))
+                               lambda: self._read_once(servo_id, entry.address, entry.size))
         return _signed(value, entry.size) if entry.signed else value
 
     def write(self, servo_id: int, name: str, value: int):
         entry = table.item(name)
-        writer = {1: self.packets.write1ByteTxRx, 2: self.packets.write2ByteTxRx,
-                  4: self.packets.write4ByteTxRx}[entry.size]
-        raw = int(value) & ((1 << (8 * entry.size)) - 1)
+        raw = (int(value) & ((1 << (8 * entry.size)) - 1)).to_bytes(entry.size, "little")
         self._transact(servo_id, f"writing {name} = {value}",
-                       lambda: (None, *writer(self.port, servo_id, entry.address, raw)))
+                       lambda: self._write_once(servo_id, entry.address, raw))
 
     def write_together(self, servo_id: int, values: list[tuple[str, int]]):
         """One Write of registers that lie next to each other in the control table, in
@@ -150,8 +168,8 @@ class ServoBus:
         data = b"".join((int(value) & ((1 << (8 * e.size)) - 1)).to_bytes(e.size, "little")
                         for e, (_, value) in zip(entries, values, strict=True))
         what = ", ".join(f"{name} = {value}" for name, value in values)
-        self._transact(servo_id, f"writing {what}", lambda: (None, *self.packets.writeTxRx(
-            self.port, servo_id, entries[0].address, len(data), list(data))))
+        self._transact(servo_id, f"writing {what}",
+                       lambda: self._write_once(servo_id, entries[0].address, data))
 
     def reboot(self, servo_id: int):
         self._transact(servo_id, "rebooting", lambda: (None, *self.packets.reboot(self.port,
@@ -189,10 +207,10 @@ class ServoBus:
                 return None, result, 0, None
             replies = []
             for servo_id in ids:
-                data, result, error = self.packets.readRx(self.port, servo_id, STATE_LENGTH)
+                data, result, error = self._reply(servo_id, STATE_LENGTH)
                 if result != COMM_SUCCESS:
                     return None, result, 0, servo_id
-                replies.append((servo_id, bytes(data), error, self.clock()))
+                replies.append((servo_id, data, error, self.clock()))
             return replies, result, 0, None
 
         replies, _ = self._tried(sync_read, "sync read")
