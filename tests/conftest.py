@@ -16,12 +16,15 @@ REPO = Path(__file__).parent.parent
 # another (`--dist loadgroup`), so that each has the other, CPU-bound worker beside it and
 # never another real-time test (docs/testing.md)
 REAL_TIME = ("hardware/", "test_cli_execute.py", "test_gripper_timing.py", "test_notebooks.py")
+# the tests that start planning processes of their own go on that worker too: beside a
+# real-time test they would take both cores from it
+OWN_PROCESSES = ("batch/",)
 
 
 def pytest_collection_modifyitems(items):
     for item in items:
         where = item.path.relative_to(Path(__file__).parent).as_posix()
-        if where.startswith(REAL_TIME):
+        if where.startswith(REAL_TIME + OWN_PROCESSES):
             item.add_marker(pytest.mark.xdist_group("real-time"))
 
 
