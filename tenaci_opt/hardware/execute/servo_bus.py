@@ -5,7 +5,7 @@ every status packet.
 The SDK takes any status packet from the right servo id as the reply. A reply that comes
 after its timeout would then answer the next instruction instead, so the reply to a read or a
 write must also be as long as the instruction asks: one of another length is passed over.
-(Pings and reboots, only before and after a run, keep the SDK's own exchange.)"""
+(Pings, made at bring-up, and reboots keep the SDK's own exchange.)"""
 
 from __future__ import annotations
 
