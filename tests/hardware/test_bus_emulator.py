@@ -247,19 +247,32 @@ def test_a_velocity_based_profile_runs_at_its_profile_velocity(bus):
     assert abs(read(packets, port, 1, 132) - 2448) <= 8
 
 
+class _QuietPort:
+    """A port whose line holds nothing between the fake packet handler's replies."""
+
+    def setPacketTimeoutMillis(self, msec):  # noqa: N802 (the SDK's name)
+        pass
+
+    def clearPort(self):  # noqa: N802 (the SDK's name)
+        pass
+
+    def getBytesAvailable(self):  # noqa: N802 (the SDK's name)
+        return 0
+
+
 class _FlakyPackets:
-    """A packet handler whose Hardware Error Status reads fail `failures` times first, and
+    """A packet handler whose first `failures` Hardware Error Status reads get no reply, and
     whose line then holds `stale` late state replies of the same servo before the answer."""
 
     def __init__(self, failures, stale=0):
-        self.failures, self.stale = failures, stale
+        self.failures, self.stale, self.failing = failures, stale, False
 
     def readTx(self, port, servo_id, address, length):  # noqa: N802 (the SDK's name)
+        self.failing, self.failures = self.failures > 0, max(self.failures - 1, 0)
         return COMM_SUCCESS
 
     def rxPacket(self, port, fast_option):  # noqa: N802 (the SDK's name)
-        if self.failures:
-            self.failures -= 1
+        if self.failing:
             return [], COMM_RX_TIMEOUT
         if self.stale:
             self.stale -= 1
@@ -277,7 +290,7 @@ def test_the_hardware_error_is_read_with_retries(failures, stale, named):
     """Retried on failures; a late reply of another length (a state read's) passed over."""
     from tenaci_opt.hardware.execute.errors import HardwareError
 
-    bus = ServoBus(None, {12: "joint 2"}, retries=3)
+    bus = ServoBus(_QuietPort(), {12: "joint 2"}, retries=3)
     bus.packets = _FlakyPackets(failures, stale)
     with pytest.raises(HardwareError, match=rf"servo 12 \(joint 2\) reports a hardware error: "
                                             rf".*{named}"):

@@ -14,7 +14,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
+from dynamixel_sdk import (
+    COMM_RX_TIMEOUT,
+    COMM_SUCCESS,
+    GroupSyncWrite,
+    PacketHandler,
+    PortHandler,
+)
 from dynamixel_sdk.protocol2_packet_handler import (
     PKT_ERROR,
     PKT_ID,
@@ -30,6 +36,12 @@ from .errors import CommunicationError, ExecutionError, HardwareError
 # One sync read covers Moving (122) to Present Position (132-135).
 STATE_ADDRESS, STATE_LENGTH = 122, 14
 STATUS_OVERHEAD = 4  # a status packet's LENGTH beyond its parameters: instruction, error, CRC
+# A reply not in by its timeout is waited for this much longer before the instruction is sent
+# again: a late reply then costs only its lateness, and leaves none behind for the next read.
+LATE_GRACE_MS = 20.0
+# After a success that needed retries, the failed tries' own replies may still come: the line
+# must be quiet this long (waiting at most RESYNC_MAX_S) before the next instruction.
+QUIET_S, RESYNC_MAX_S = 0.02, 0.2
 WRITE_REPLY_BYTES = 11  # what the SDK waits for after a write: a status with no parameters
 
 
@@ -68,8 +80,13 @@ class ServoBus:
     def _reply(self, servo_id: int, params: int) -> tuple[bytes, int, int]:
         """(parameters, comm result, error byte) of `servo_id`'s status packet with `params`
         parameter bytes; packets of other servos or lengths are passed over."""
+        graced = False
         while True:
             packet, result = self.packets.rxPacket(self.port, False)
+            if result == COMM_RX_TIMEOUT and not graced:
+                self.port.setPacketTimeoutMillis(LATE_GRACE_MS)
+                graced = True
+                continue
             if result != COMM_SUCCESS:
                 return b"", result, 0
             length = packet[PKT_LENGTH_L] | packet[PKT_LENGTH_H] << 8
@@ -94,13 +111,27 @@ class ServoBus:
         _, result, error = self._reply(servo_id, 0)
         return None, result, error
 
+    def _resync(self):
+        """Throw away what comes until the line has been quiet for QUIET_S: a busy host or
+        servo that answered late would otherwise answer each next read a cycle behind."""
+        deadline = time.monotonic() + RESYNC_MAX_S
+        while True:
+            self.port.clearPort()
+            time.sleep(QUIET_S)
+            if not self.port.getBytesAvailable() or time.monotonic() >= deadline:
+                self.port.clearPort()
+                return
+
     def _tried(self, call, what: str):
         """call() -> (value, comm result, error byte, the servo that did not answer or None),
-        tried up to retries + 1 times, each failure reported. (value, error byte);
-        CommunicationError after the last try."""
-        for _ in range(self.retries + 1):
+        tried up to retries + 1 times, each failure reported, and the line resynchronised
+        after a success that needed a retry. (value, error byte); CommunicationError after
+        the last try."""
+        for attempt in range(self.retries + 1):
             value, result, error, failed = call()
             if result == COMM_SUCCESS:
+                if attempt:
+                    self._resync()
                 return value, error
             self.on_retry(failed, f"{what}: {self.packets.getTxRxResult(result)}")
         who = self.name(failed) if failed is not None else "the bus"
