@@ -21,6 +21,12 @@ def _load_arm(path: str | None):
     return load_robot(path) if path else Arm.default()
 
 
+def _retries(text: str) -> int:
+    from .hardware.execute.settings import MAX_RETRIES
+
+    return values.whole_within(text, 0, MAX_RETRIES, "retries")
+
+
 def cmd_demo(args) -> int:
     arm = _load_arm(args.robot)
     out = Path(args.out)
@@ -407,9 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
                               "modelled sag and backlash (docs/servo-model.md)")
     execute.add_argument("--max-tracking-error", type=values.positive, default=0.15,
                          help="rad a joint may lag where it should be before the run stops")
-    execute.add_argument("--retries", type=values.retries, default=3,
+    execute.add_argument("--retries", type=_retries, default=3,
                          help="times a transaction is tried again when its reply does not "
-                              "come or comes corrupt, before the run stops (default 3; 0-10)")
+                              "come or comes corrupt, before the run stops (default 3; at most 10)")
     execute.add_argument("--allow-unverified", action="store_true",
                          help="run a plan that has no verification or failed it")
     execute.add_argument("--allow-other-robot", action="store_true",

@@ -28,34 +28,32 @@ def non_negative(text: str) -> float:
     return number(text, allow_zero=True)
 
 
-def whole(text: str) -> int:
-    """A whole number, 1 or more."""
+def _integer(text: str) -> int:
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def whole(text: str) -> int:
+    """A whole number, 1 or more."""
+    value = _integer(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be 1 or more")
     return value
 
 
-def retries(text: str) -> int:
-    """Tries again after a reply that does not come: 0 to 10."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 0 <= value <= 10:
-        raise argparse.ArgumentTypeError(f"{text!r}: allowed 0 to 10 retries")
+def whole_within(text: str, low: int, high: int, what: str) -> int:
+    """A whole number from `low` to `high` (of `what`, for the message)."""
+    value = _integer(text)
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed {low} to {high} {what}")
     return value
 
 
 def band_samples(text: str) -> int:
     """Parameter sets of the servo model's band: 2 to 200."""
-    value = whole(text)
-    if not 2 <= value <= 200:
-        raise argparse.ArgumentTypeError(f"{text!r}: allowed 2 to 200 parameter sets")
-    return value
+    return whole_within(text, 2, 200, "parameter sets")
 
 
 def grip_width(text: str) -> float | tuple[float, ...] | None:

@@ -23,7 +23,7 @@ from ...core.errors import InvalidInputError
 HARDWARE_KINDS = {"voltage": 0x01, "overheating": 0x04, "encoder": 0x08,
                   "electrical-shock": 0x10, "overload": 0x20}
 REPLY_KINDS = ("drop", "crc", "late", "vanish")
-# later than the host waits for a reply (the executor: about 10 ms; the SDK alone: 34 ms)
+# later than the executor waits for a reply before it sends again (10 ms and 20 ms more)
 LATE_S = 0.05
 KINDS = (*REPLY_KINDS, "stall", *HARDWARE_KINDS)
 FaultKind = Literal["drop", "crc", "late", "vanish", "stall", "voltage", "overheating", "encoder",

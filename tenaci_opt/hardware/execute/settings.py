@@ -9,6 +9,8 @@ from ...core.errors import InvalidInputError
 from ...servo import ProfileRegisters
 from .port import check_baud_rate
 
+MAX_RETRIES = 10  # per transaction: with the wait for a late reply, about 0.3 s of silence
+
 
 @dataclass(frozen=True)
 class ExecutorSettings:
@@ -39,5 +41,6 @@ class ExecutorSettings:
             if not isinstance(value, (int, float)) or not 0 < value < 1e6:
                 raise InvalidInputError(f"executor {name} = {value!r}: must be above 0")
         if isinstance(self.retries, bool) or not isinstance(self.retries, int) \
-                or not 0 <= self.retries <= 10:
-            raise InvalidInputError(f"executor retries = {self.retries!r}: allowed 0 to 10")
+                or not 0 <= self.retries <= MAX_RETRIES:
+            raise InvalidInputError(f"executor retries = {self.retries!r}: allowed 0 to "
+                                    f"{MAX_RETRIES}")
