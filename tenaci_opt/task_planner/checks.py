@@ -7,7 +7,8 @@ transfer of it (`Grasps`). The clear ones are then timed with ruckig (`estimate.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -35,6 +36,7 @@ from .estimate import rest_to_rest
 from .grip import Grip, GripTable, grip_table
 from .transfer import Transfer
 
+SCREEN_FIRST = 32  # candidates prescreened before the first checks (then all the rest)
 BATCH = 8  # candidates checked at once (then twice as many, and so on)
 ENOUGH = 4  # clear candidates kept per transfer for the ranking
 REFINE = 0.002  # m: a transfer with nothing clear is searched more finely about misses this near
@@ -104,12 +106,12 @@ class Grasps:
         return self.lifts[key]
 
 
-def check_both(pick: EndChecks, place: EndChecks, legs_pick: np.ndarray,
+def check_both(pick: EndChecks, place: Callable[[], EndChecks], legs_pick: np.ndarray,
                legs_place: np.ndarray,
                known: dict[int, Verdict], rows: np.ndarray) -> list[Verdict]:
-    """Per candidate: the grasp's checks, then the release's where the grasp is clear.
-    `known` holds the grasp's verdicts by grip row (`rows`, one per candidate; -1: not kept),
-    and is filled in."""
+    """Per candidate: the grasp's checks, then the release's (`place()`, built only when some
+    grasp is clear) where the grasp is clear. `known` holds the grasp's verdicts by grip row
+    (`rows`, one per candidate; -1: not kept), and is filled in."""
     n = legs_pick.shape[0]
     todo = [k for k in range(n) if rows[k] < 0 or rows[k] not in known]
     found = dict(zip(todo, check(pick, legs_pick[todo]),
@@ -117,7 +119,7 @@ def check_both(pick: EndChecks, place: EndChecks, legs_pick: np.ndarray,
     known.update({int(rows[k]): verdict for k, verdict in found.items() if rows[k] >= 0})
     picks = [found[k] if k in found else known[rows[k]] for k in range(n)]
     alive = [k for k in range(n) if picks[k].miss is None]
-    places = dict(zip(alive, check(place, legs_place[alive]), strict=True))
+    places = dict(zip(alive, check(place(), legs_place[alive]), strict=True)) if alive else {}
     return [picks[k] if k not in places else Verdict(places[k].miss,
                                                      picks[k].roomy and places[k].roomy)
             for k in range(n)]
@@ -262,29 +264,35 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         if nearest is None or miss.shortfall < nearest.shortfall:
             nearest = miss
 
-    pick_checks, place_checks = grasps.checks_of(arm, transfer), phases(arm, transfer, "place")
+    pick_checks = grasps.checks_of(arm, transfer)
 
-    def screened(pool: Pool) -> tuple[np.ndarray, list[Miss]]:
-        """The pool's candidates (indices, in its order) that pass `prescreen` at both ends,
-        and the prescreen's misses of the others (each a bound of its own)."""
+    @functools.cache  # many transfers fail at the grasp, and need no release's checks
+    def place_checks() -> EndChecks:
+        return phases(arm, transfer, "place")
+
+    screen_near: list[tuple[float, Candidate]] = []  # the prescreen's near misses
+
+    def screened(pool: Pool, span: range) -> tuple[np.ndarray, list[Miss]]:
+        """The pool's candidates in `span` (indices, in its order) that pass `prescreen` at
+        both ends, and the prescreen's misses of the others (each a bound of its own)."""
         if not screen:
-            return np.arange(len(pool)), []
-        known = grasps.screened(arm, transfer, pool.table, pool.rows, pool.legs_pick)
-        misses = {i: miss for i in range(len(pool))
-                  if (miss := known[int(pool.rows[i])]) is not None}
+            return np.array(span, dtype=int), []
+        ids = np.array(span, dtype=int)
+        known = grasps.screened(arm, transfer, pool.table, pool.rows[ids], pool.legs_pick[ids])
+        misses = {i: miss for i in span if (miss := known[int(pool.rows[i])]) is not None}
         # a grasp already checked in full and failed needs no release screened: its own miss
         # comes from what the grasps learnt
         checked = grasps.verdicts_of(transfer, pool.table)
-        alive = [i for i in range(len(pool)) if i not in misses and not (
+        alive = [i for i in span if i not in misses and not (
             (verdict := checked.get(int(pool.rows[i]))) is not None and verdict.miss is not None)]
         misses.update({i: miss for i, miss in zip(
-            alive, grasps.shapes.of(place_checks, pool.table, pool.turn, pool.rows[alive],
+            alive, grasps.shapes.of(place_checks(), pool.table, pool.turn, pool.rows[alive],
                                     pool.legs_place[alive]), strict=True)
-            if miss is not None})
+            if miss is not None} if alive else {})
         # near enough to search about, as a full check's near misses are
-        near_misses.extend((miss.shortfall, pool.candidate(i)) for i, miss in misses.items()
+        screen_near.extend((miss.shortfall, pool.candidate(i)) for i, miss in misses.items()
                            if miss.shortfall < REFINE)
-        return (np.array([i for i in range(len(pool)) if i not in misses], dtype=int),
+        return (np.array([i for i in span if i not in misses], dtype=int),
                 list(misses.values()))
 
     def check_rows(pool: Pool, rows, first=()):
@@ -301,21 +309,29 @@ def clear_candidates(arm: Arm, transfer: Transfer,
             record(candidate, verdict)
         return len(candidates)
 
-    survivors, out = screened(pool)
-    tried += len(out)
+    out: list[Miss] = []
+    survivors, screened_to = np.zeros(0, dtype=int), 0
     start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
     while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
+        if start + size > screened_to and screened_to < len(pool):
+            # the first stretch alone, then all the rest: most transfers stop in the first
+            end = min(SCREEN_FIRST if not screened_to else len(pool), len(pool))
+            passed, missed = screened(pool, range(screened_to, end))
+            survivors, screened_to = np.concatenate([survivors, passed]), end
+            out += missed
+            tried += len(missed)
         # the batches span the whole pool, as if none were screened out: the same ones clear
         rows = survivors[(survivors >= start) & (survivors < start + size)]
         start, size = start + size, 2 * size  # a pool that keeps failing: larger calls
         tried += check_rows(pool, rows, first)
         first = []
-    if not roomy and not tight and near_misses:
+    if not roomy and not tight and (screen_near or near_misses):
+        near_misses[:0] = screen_near
         near_misses.sort(key=lambda item: item[0])
         refined = enumerate_candidates(arm, transfer,
                                        grasps.table_around([c for _, c in near_misses]))
         if len(refined):
-            kept, refined_out = screened(refined)
+            kept, refined_out = screened(refined, range(len(refined)))
             tried += len(refined_out) + check_rows(refined, kept)
             out += refined_out
     bound = min(out, key=lambda m: m.shortfall, default=None)
