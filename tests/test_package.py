@@ -100,11 +100,11 @@ def test_every_package_says_what_it_exports():
     assert missing == []
 
 
-def test_the_only_flat_modules_are_the_command_line_and_the_pipeline():
+def test_the_only_flat_module_is_the_pipeline():
     flat = sorted(p.stem for p in PACKAGE.glob("*.py") if p.stem != "__init__")
-    assert flat == ["cli", "pipeline"]
+    assert flat == ["pipeline"]
     assert {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()} == (
-        set(STAGES) - {"cli", "pipeline"})
+        set(STAGES) - {"pipeline"})
 
 
 def test_no_import_points_from_a_lower_stage_to_a_higher_one():
