@@ -1,4 +1,5 @@
 import json
+import os
 from pathlib import Path
 
 import matplotlib
@@ -21,11 +22,29 @@ REAL_TIME = ("hardware/", "test_cli_execute.py", "test_gripper_timing.py", "test
 OWN_PROCESSES = ("batch/",)
 
 
+# the other worker's priority (nice) beside them: the servos the emulator stands in for are
+# never starved by the host, so their emulator must not be either
+CPU_BOUND_NICENESS = 10
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         where = item.path.relative_to(Path(__file__).parent).as_posix()
         if where.startswith(REAL_TIME + OWN_PROCESSES):
             item.add_marker(pytest.mark.xdist_group("real-time"))
+
+
+@pytest.fixture(autouse=True)
+def _cores_to_the_real_time_tests(request):
+    """On two workers, a CPU-bound test runs at `CPU_BOUND_NICENESS` and a real-time one at
+    the usual priority; a worker not allowed to raise its priority again keeps the lower."""
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        real_time = request.node.get_closest_marker("xdist_group") is not None
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, 0 if real_time else CPU_BOUND_NICENESS)
+        except PermissionError:
+            pass
+    yield
 
 
 @pytest.fixture(scope="session")
