@@ -393,8 +393,7 @@ def test_replies_that_come_late_are_not_taken_for_the_next_ones(arm, short_plan,
     late reply is thrown away, and the error is read from the reply to its own read (a late
     state reply read in its place would say bits 0x00). The host tries again at least once;
     whether the second late reply costs a try of its own depends on where it falls among
-    the host's waits (on an idle machine it does: 2 retries, the sync read and the error
-    read; one clean run of the suite had 1)."""
+    the host's waits."""
     faults = (Fault("overload", 12, 0.5), Fault("late", 12, 0.5, 2))
     with emulator_for(arm, short_plan, faults=faults) as emulator:
         with pytest.raises(ExecutionFault, match=r"servo 12 \(joint 2\).*: overload;"):
