@@ -61,6 +61,12 @@ def _signed(value: int, size: int) -> int:
     return int.from_bytes(int(value).to_bytes(size, "little"), "little", signed=True)
 
 
+def _raw(value: int, size: int) -> bytes:
+    """`value` as the register's `size` bytes, little-endian; a negative one in two's
+    complement."""
+    return (int(value) & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
+
+
 class ServoBus:
     def __init__(self, port: PortHandler, names: dict[int, str], retries: int = 3,
                  clock: Callable[[], float] | None = None,
@@ -186,7 +192,7 @@ class ServoBus:
 
     def write(self, servo_id: int, name: str, value: int):
         entry = table.item(name)
-        raw = (int(value) & ((1 << (8 * entry.size)) - 1)).to_bytes(entry.size, "little")
+        raw = _raw(value, entry.size)
         self._transact(servo_id, f"writing {name} = {value}",
                        lambda: self._write_once(servo_id, entry.address, raw))
 
@@ -197,7 +203,7 @@ class ServoBus:
         for before, after in zip(entries, entries[1:], strict=False):
             if before.address + before.size != after.address:
                 raise ValueError(f"{before.name} and {after.name} are not next to each other")
-        data = b"".join((int(value) & ((1 << (8 * e.size)) - 1)).to_bytes(e.size, "little")
+        data = b"".join(_raw(value, e.size)
                         for e, (_, value) in zip(entries, values, strict=True))
         what = ", ".join(f"{name} = {value}" for name, value in values)
         self._transact(servo_id, f"writing {what}",
@@ -218,8 +224,7 @@ class ServoBus:
             writer = self._sync_writers[name] = GroupSyncWrite(self.port, self.packets,
                                                                entry.address, entry.size)
         for servo_id, value in values.items():
-            data = list((int(value) & ((1 << (8 * entry.size)) - 1)).to_bytes(entry.size,
-                                                                               "little"))
+            data = list(_raw(value, entry.size))
             if not writer.changeParam(servo_id, data):
                 writer.addParam(servo_id, data)
         result = writer.txPacket()
