@@ -22,8 +22,8 @@ REAL_TIME = ("hardware/", "test_cli_execute.py", "test_gripper_timing.py", "test
 OWN_PROCESSES = ("batch/",)
 
 
-# the other worker's priority (nice) beside them: the servos the emulator stands in for are
-# never starved by the host, so their emulator must not be either
+# the priority (nice) of the tests outside that group, on two workers: the servos the
+# emulator stands in for are never starved by the host, so their emulator must not be either
 CPU_BOUND_NICENESS = 10
 
 
