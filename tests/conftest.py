@@ -34,17 +34,23 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.xdist_group("real-time"))
 
 
-@pytest.fixture(autouse=True)
-def _cores_to_the_real_time_tests(request):
-    """On two workers, a CPU-bound test runs at `CPU_BOUND_NICENESS` and a real-time one at
-    the usual priority; a worker not allowed to raise its priority again keeps the lower."""
-    if "PYTEST_XDIST_WORKER" in os.environ:
-        real_time = request.node.get_closest_marker("xdist_group") is not None
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """On two workers, before a test's fixtures (a module's whole emulated run among them):
+    every thread of the worker at `CPU_BOUND_NICENESS` for a CPU-bound test, at the usual
+    priority for a real-time one. A worker not allowed to raise its priority again keeps the
+    lower."""
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        return
+    niceness = 0 if item.get_closest_marker("xdist_group") is not None else CPU_BOUND_NICENESS
+    # Linux keeps a priority per thread: the solvers' pools started earlier are set too
+    threads = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir(
+        "/proc/self/task") else [0]
+    for thread in threads:
         try:
-            os.setpriority(os.PRIO_PROCESS, 0, 0 if real_time else CPU_BOUND_NICENESS)
-        except PermissionError:
+            os.setpriority(os.PRIO_PROCESS, thread, niceness)
+        except (PermissionError, ProcessLookupError):
             pass
-    yield
 
 
 @pytest.fixture(scope="session")
