@@ -285,9 +285,13 @@ def allowed_pairs(owners: tuple[str, ...], allowed: frozenset) -> np.ndarray:
                      for solid in _ROBOT], dtype=bool).reshape(len(_ROBOT), len(owners) + 1)
 
 
-def finger_solids() -> np.ndarray:
-    """(solids,) bool: the arm's solids that are the fingers'."""
-    return np.array([solid.body in GRIPPER_BODIES for solid in _ROBOT])
+TOOL_BODIES = ("link5", *GRIPPER_BODIES)  # the bodies that joint 4 turns with the TCP
+
+
+def tool_solids() -> np.ndarray:
+    """(solids,) bool: the arm's solids on the tool's side of joint 4 (the gripper's body and
+    fingers), which stand alike about a cube for one grip."""
+    return np.array([solid.body in TOOL_BODIES for solid in _ROBOT])
 
 
 def floor_checked(allowed: frozenset) -> np.ndarray:

@@ -31,9 +31,9 @@ from .contacts import (
     checked_pairs,
     contacts_at,
     finger_pairs,
-    finger_solids,
     floor_checked,
     solid_count,
+    tool_solids,
     world_of,
 )
 from .transfer import Transfer
@@ -70,9 +70,9 @@ class EndChecks:
     # (phases, arm solids, statics + 1) bool: the pairs each phase allows to touch, the board
     # last (a contact's `ON_THE_BOARD` index)
     allowed: np.ndarray
-    on_the_board: bool  # the cube stands on the bare board at this end
     # what the prescreen measures, the cube and what it stands in or on, as seen from the
-    # cube's centre facing away from the base (`held_shape`), and their names in that order
+    # cube's centre facing away from the base, and the board below (`held_shape`), and their
+    # names in that order
     held_shape: tuple
     held_names: tuple[str, ...]
 
@@ -114,7 +114,7 @@ def phases(arm: Arm, transfer: Transfer, end: str) -> EndChecks:
     allowed_by_phase = np.stack([allowed_pairs(world.owners, phase.allowed) for phase in checks])
     shape, held_names = held_shape(at_stop, {transfer.cube, *supports}, cube.position)
     return EndChecks(tuple(checks), world, pairs.reshape(len(checks), -1, len(owner)), floor,
-                     allowed_by_phase, supports == {FLOOR.name}, shape, held_names)
+                     allowed_by_phase, shape, held_names)
 
 
 def held_shape(objects, names: set[str], centre: np.ndarray
@@ -127,7 +127,9 @@ def held_shape(objects, names: set[str], centre: np.ndarray
                                                   .ravel()))
                           for p in o.primitives), o.name)
                    for o in objects if o.name in names)
-    return tuple(shape for shape, _ in parts), tuple(name for _, name in parts)
+    # the board's height below the cube, and whether the fingers may touch it
+    board = (round(float(centre[2]), 9), FLOOR.name in names)
+    return (*(shape for shape, _ in parts), board), tuple(name for _, name in parts)
 
 
 @dataclass(frozen=True)
@@ -183,49 +185,51 @@ class Screens:
     """The prescreen's misses kept by what they depend on alone: the held solids as the
     fingers meet them (`EndChecks.held_shape`), the grip table, the pitch added to its rows
     (a release's turn and lean) and the row. Cubes in like holders, or on like supports,
-    share them. A miss is kept as (finger, the held solid's place in the key, distance)."""
+    share them. A miss is kept as (body, the held solid's place in the key or the board
+    after them, distance, distance needed)."""
 
-    kept: dict[tuple, dict[int, tuple[str, int, float] | None]] = field(default_factory=dict)
+    kept: dict[tuple, dict[int, tuple[str, int, float, float] | None]] = field(
+        default_factory=dict)
 
     def of(self, checks: EndChecks, table, added_pitch: float, rows: np.ndarray,
            legs: np.ndarray) -> list[Miss | None]:
-        """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
+        """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4)): against the
+        held solids and the board as kept, then those that pass against the rest."""
         kept = self.kept.setdefault((checks.held_shape, table, round(added_pitch, 9)), {})
+        names = (*checks.held_names, FLOOR.name)
         fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
         for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):
             kept[int(rows[i])] = None if miss is None else (
-                miss.body, checks.held_names.index(miss.obj), miss.distance)
+                miss.body, names.index(miss.obj), miss.distance, miss.required)
         where = checks.phases[0].where
         return [None if (found := kept[int(row)]) is None else
-                Miss(found[0], checks.held_names[found[1]], found[2], -CONTACT_TOLERANCE, where)
-                for row in rows]
+                  Miss(found[0], names[found[1]], found[2], found[3], where) for row in rows]
 
 
-def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
-    """Per candidate (legs (n, heights, 4)): the fingers at the stop against the cube and what
-    it stands in or on, the pairs that rule out most candidates, measured for all of them at
-    once. A miss there is a miss of `check`'s first phase, so only the others need `check`."""
+def prescreen(checks: EndChecks, legs: np.ndarray, held: bool = True) -> list[Miss | None]:
+    """Per candidate (legs (n, heights, 4)): the gripper's body and fingers at the stop
+    against the cube, what it stands in or on, and the board (`held`), or against everything
+    else there: the pairs that rule out most candidates, measured for all of them at once. A
+    miss there is a miss of `check`'s first phase, so only the others need `check`."""
     n = legs.shape[0]
-    # on the bare board there is nothing for it to find: the grips keep the fingers above the
-    # cube's bottom (`grip.fingers_above_bottom`), their pads on its faces, and the board is
-    # measured in full
-    if checks.on_the_board:
-        return [None] * n
     phase = checks.phases[0]
-    held = {obj for _, obj in phase.allowed}
-    fingers = np.flatnonzero(finger_solids())
-    mask = (checks.pairs[0][fingers]
-            & np.array([owner in held for owner in checks.world.owners])[None, :])
-    if not n or not mask.any():
+    names = {obj for _, obj in phase.allowed}
+    tool = np.flatnonzero(tool_solids())
+    pairs = (checks.pairs[0][tool]
+             & (np.array([owner in names for owner in checks.world.owners]) == held)[None, :])
+    floor = checks.floor[0][tool] & held
+    if not n or not (pairs.any() or floor.any()):
         return [None] * n
-    poses = arm_poses(checks.world, legs[:, 0], phase.opening, fingers)
-    found = contacts_at(checks.world, poses, np.broadcast_to(mask, (n, *mask.shape)),
-                        np.zeros(poses.shape[:2], dtype=bool), 0.0, fingers)
-    inside = np.flatnonzero(found.distance < -CONTACT_TOLERANCE)
-    order = inside[np.lexsort((found.distance[inside], found.sample[inside]))]
+    poses = arm_poses(checks.world, legs[:, 0], phase.opening, tool)
+    found = contacts_at(checks.world, poses, np.broadcast_to(pairs, (n, *pairs.shape)),
+                        np.broadcast_to(floor, (n, len(tool))), AT_STOP, tool)
+    needed = np.where(checks.allowed[0][found.solid, found.static], -CONTACT_TOLERANCE,
+                      AT_STOP)
+    failing = np.flatnonzero(found.distance < needed)
+    order = failing[np.lexsort(((found.distance - needed)[failing], found.sample[failing]))]
     samples = found.sample[order]
     worst = {int(found.sample[j]): Miss(found.body(j), found.obj(j), float(found.distance[j]),
-                                        -CONTACT_TOLERANCE, phase.where)
+                                        float(needed[j]), phase.where)
              for j in (order[np.r_[True, samples[1:] != samples[:-1]]] if order.size else ())}
     return [worst.get(k) for k in range(n)]
 

@@ -527,6 +527,7 @@ def test_cubes_in_like_holders_share_the_prescreen_and_it_is_what_each_finds(arm
     from tenaci_opt.program.goals import task_goals
     from tenaci_opt.program.tasks import task_scene
     from tenaci_opt.task_planner.candidates import enumerate_candidates
+    from tenaci_opt.task_planner.contacts import TOOL_BODIES
     from tenaci_opt.task_planner.end_checks import Screens, phases, prescreen
     from tenaci_opt.task_planner.search import _Search
 
@@ -544,11 +545,51 @@ def test_cubes_in_like_holders_share_the_prescreen_and_it_is_what_each_finds(arm
         own = prescreen(checks, pool.legs_pick)
         assert [(m.obj, round(m.distance, 9)) if m else None for m in kept] == [
             (m.obj, round(m.distance, 9)) if m else None for m in own]
-        assert {m.body for m in kept if m} <= {"finger_left", "finger_right"}
+        assert {m.body for m in kept if m} <= set(TOOL_BODIES)
         holder = f"holder at {intent.cube.name} start"
-        assert {m.obj for m in own if m} <= {intent.cube.name, holder}
+        assert {m.obj for m in own if m} <= {intent.cube.name, holder, "floor"}
         ruled_out += sum(m is not None for m in own)
     assert len(shared.kept) == 1 and ruled_out > 0
+
+
+@pytest.mark.parametrize("name, end, turn", [
+    ("2b-demo-day", "pick", 0.0),  # cubes in their holders
+    ("2a-demo-day", "place", 0.0),  # let go into a holder
+    ("2c-demo-day", "place", 0.0),  # let go on the cube below
+    ("2c-demo-day", "place", -math.pi / 2),  # let go turned
+])
+def test_what_the_prescreen_rules_out_the_full_check_rules_out_at_the_stop(arm, name, end,
+                                                                            turn):
+    """Every candidate the prescreen rules out fails the full check's first phase (the stop,
+    the fingers holding), at least as deeply; some are ruled out, and some the prescreen
+    passes still fail the full check elsewhere or pass it."""
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.candidates import enumerate_candidates
+    from tenaci_opt.task_planner.end_checks import check, phases, prescreen
+    from tenaci_opt.task_planner.search import _Search
+
+    task = load_task(REPO / "tasks" / f"{name}.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    objects = {o.name: o for o in scene.objects}
+    ruled_out = passed = 0
+    for intent in task_goals(task):
+        cube = objects[intent.cube.name]
+        transfer = search.transfer(objects, intent, intent.finish, turn, cube.red, "move")
+        pool = enumerate_candidates(arm, transfer)
+        checks = phases(arm, transfer, end)
+        legs = pool.legs_pick if end == "pick" else pool.legs_place
+        screened, full = prescreen(checks, legs), check(checks, legs)
+        for bound, verdict in zip(screened, full, strict=True):
+            if bound is None:
+                passed += 1
+                continue
+            ruled_out += 1
+            assert verdict.miss is not None and verdict.miss.where == checks.phases[0].where
+            assert verdict.miss.shortfall >= bound.shortfall - 1e-9
+        objects = {**objects, cube.name: transfer.place}
+    assert ruled_out > 0 and passed > 0
 
 
 def test_a_grasp_nothing_can_take_where_the_cube_stands_fails_at_every_site(arm):
