@@ -137,12 +137,13 @@ def _path_miss(transfer: Transfer, source: SceneObject, supports: frozenset[str]
     return worst
 
 
-def cube_path_miss(transfer: Transfer, grasps: Grasps) -> Miss | None:
-    """The carried cube's own contacts along both legs (the same for every candidate)."""
-    misses = [m for m in (grasps.lift_miss(transfer),
-                          _path_miss(transfer, transfer.released, transfer.supports_place,
-                                     "lowered")) if m is not None]
-    return max(misses, key=lambda m: m.shortfall, default=None)
+class _LoweredCubeTouches(Exception):
+    """The carried cube itself touches as it is lowered to the release: no candidate can make
+    the transfer (the same for every one)."""
+
+    def __init__(self, miss: Miss):
+        super().__init__(miss.text())
+        self.miss = miss
 
 
 def _grasp_misses(transfer: Transfer, pool: Pool, grasps: Grasps, screen: bool
@@ -243,9 +244,9 @@ def clear_candidates(arm: Arm, transfer: Transfer,
         return Checked((), None, 0)
     if not extra and (known := _failed_grasps(arm, transfer, pool, grasps, screen)) is not None:
         return known
-    cube_miss = cube_path_miss(transfer, grasps)
-    if cube_miss is not None:
-        return Checked((), cube_miss, 0)
+    lifted = grasps.lift_miss(transfer)  # the carried cube's own path up, kept per grasp
+    if lifted is not None:
+        return Checked((), lifted, 0)
     roomy: list[Any] = []
     tight: list[Any] = []
     nearest, tried, reference_miss = None, 0, None
@@ -268,6 +269,9 @@ def clear_candidates(arm: Arm, transfer: Transfer,
 
     @functools.cache  # many transfers fail at the grasp, and need no release's checks
     def place_checks() -> EndChecks:
+        lowered = _path_miss(transfer, transfer.released, transfer.supports_place, "lowered")
+        if lowered is not None:
+            raise _LoweredCubeTouches(lowered)
         return phases(arm, transfer, "place")
 
     screen_near: list[tuple[float, Candidate]] = []  # the prescreen's near misses
@@ -311,29 +315,33 @@ def clear_candidates(arm: Arm, transfer: Transfer,
 
     out: list[Miss] = []
     survivors, screened_to = np.zeros(0, dtype=int), 0
-    start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
-    while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
-        if start + size > screened_to and screened_to < len(pool):
-            # the first stretch alone, then all the rest: most transfers stop in the first
-            end = min(SCREEN_FIRST if not screened_to else len(pool), len(pool))
-            passed, missed = screened(pool, range(screened_to, end))
-            survivors, screened_to = np.concatenate([survivors, passed]), end
-            out += missed
-            tried += len(missed)
-        # the batches span the whole pool, as if none were screened out: the same ones clear
-        rows = survivors[(survivors >= start) & (survivors < start + size)]
-        start, size = start + size, 2 * size  # a pool that keeps failing: larger calls
-        tried += check_rows(pool, rows, first)
-        first = []
-    if not roomy and not tight and (screen_near or near_misses):
-        near_misses[:0] = screen_near
-        near_misses.sort(key=lambda item: item[0])
-        refined = enumerate_candidates(arm, transfer,
-                                       grasps.table_around([c for _, c in near_misses]))
-        if len(refined):
-            kept, refined_out = screened(refined, range(len(refined)))
-            tried += len(refined_out) + check_rows(refined, kept)
-            out += refined_out
+    try:  # the release's checks are built (and the cube's own path down found) only once
+        # some grasp passes the prescreen
+        start, size, first = 0, BATCH, list(extra)  # the extra ones go with the first batch
+        while (first or start < len(pool)) and len([c for c in roomy if not c.reference]) < ENOUGH:
+            if start + size > screened_to and screened_to < len(pool):
+                # the first stretch alone, then all the rest: most transfers stop in the first
+                end = min(SCREEN_FIRST if not screened_to else len(pool), len(pool))
+                passed, missed = screened(pool, range(screened_to, end))
+                survivors, screened_to = np.concatenate([survivors, passed]), end
+                out += missed
+                tried += len(missed)
+            # the batches span the whole pool, as if none were screened out: the same ones clear
+            rows = survivors[(survivors >= start) & (survivors < start + size)]
+            start, size = start + size, 2 * size  # a pool that keeps failing: larger calls
+            tried += check_rows(pool, rows, first)
+            first = []
+        if not roomy and not tight and (screen_near or near_misses):
+            near_misses[:0] = screen_near
+            near_misses.sort(key=lambda item: item[0])
+            refined = enumerate_candidates(arm, transfer,
+                                           grasps.table_around([c for _, c in near_misses]))
+            if len(refined):
+                kept, refined_out = screened(refined, range(len(refined)))
+                tried += len(refined_out) + check_rows(refined, kept)
+                out += refined_out
+    except _LoweredCubeTouches as touching:
+        return Checked((), touching.miss, tried)
     bound = min(out, key=lambda m: m.shortfall, default=None)
     exact = bound is None or (nearest is not None and nearest.shortfall <= bound.shortfall)
     if not exact:

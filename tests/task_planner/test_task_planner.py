@@ -592,6 +592,28 @@ def test_what_the_prescreen_rules_out_the_full_check_rules_out_at_the_stop(arm, 
     assert ruled_out > 0 and passed > 0
 
 
+def test_a_cube_lowered_into_another_rules_the_transfer_out(arm):
+    """A release 20 mm beside another cube would lower the carried cube into it: the transfer
+    has nothing clear, and its miss names that cube."""
+    from tenaci_opt.program.goals import task_goals
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.checks import Grasps, clear_candidates
+    from tenaci_opt.task_planner.search import _Search
+
+    task = load_task(REPO / "tasks" / "2a-demo-day.toml")
+    scene = task_scene(task)
+    search = _Search(task, arm, scene, None)
+    objects = {o.name: o for o in scene.objects}
+    mine, other = list(task_goals(task))[:2]
+    beside = objects[other.cube.name].position[:2] + np.array([0.02, 0.0])
+    transfer = search.transfer(objects, mine, tuple(beside), 0.0, objects[mine.cube.name].red,
+                               "move")
+    checked = clear_candidates(arm, transfer, (), Grasps())
+    assert not checked.clear
+    assert checked.nearest.where == "as it is lowered" and checked.nearest.obj == other.cube.name
+    assert checked.nearest.distance < -0.005
+
+
 def test_a_grasp_nothing_can_take_where_the_cube_stands_fails_at_every_site(arm):
     """The search skips the free sites of a rotation whose grasps `any_grasp_clear` finds all
     touching where the cube stands (2b's cubes in their holders): checked on their own, the
