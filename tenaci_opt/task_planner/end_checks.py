@@ -193,8 +193,7 @@ class Screens:
 
     def of(self, checks: EndChecks, table, added_pitch: float, rows: np.ndarray,
            legs: np.ndarray) -> list[Miss | None]:
-        """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4)): against the
-        held solids and the board as kept, then those that pass against the rest."""
+        """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
         kept = self.kept.setdefault((checks.held_shape, table, round(added_pitch, 9)), {})
         names = (*checks.held_names, FLOOR.name)
         fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
@@ -203,21 +202,21 @@ class Screens:
                 miss.body, names.index(miss.obj), miss.distance, miss.required)
         where = checks.phases[0].where
         return [None if (found := kept[int(row)]) is None else
-                  Miss(found[0], names[found[1]], found[2], found[3], where) for row in rows]
+                Miss(found[0], names[found[1]], found[2], found[3], where) for row in rows]
 
 
-def prescreen(checks: EndChecks, legs: np.ndarray, held: bool = True) -> list[Miss | None]:
+def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:
     """Per candidate (legs (n, heights, 4)): the gripper's body and fingers at the stop
-    against the cube, what it stands in or on, and the board (`held`), or against everything
-    else there: the pairs that rule out most candidates, measured for all of them at once. A
-    miss there is a miss of `check`'s first phase, so only the others need `check`."""
+    against the cube, what it stands in or on, and the board: the pairs that rule out most
+    candidates, measured for all of them at once. A miss there is a miss of `check`'s first
+    phase, so only the others need `check`."""
     n = legs.shape[0]
     phase = checks.phases[0]
-    names = {obj for _, obj in phase.allowed}
+    held = {obj for _, obj in phase.allowed}
     tool = np.flatnonzero(tool_solids())
     pairs = (checks.pairs[0][tool]
-             & (np.array([owner in names for owner in checks.world.owners]) == held)[None, :])
-    floor = checks.floor[0][tool] & held
+             & np.array([owner in held for owner in checks.world.owners])[None, :])
+    floor = checks.floor[0][tool]
     if not n or not (pairs.any() or floor.any()):
         return [None] * n
     poses = arm_poses(checks.world, legs[:, 0], phase.opening, tool)
