@@ -561,7 +561,7 @@ def test_cubes_in_like_holders_share_the_prescreen_and_it_is_what_each_finds(arm
 def test_what_the_prescreen_rules_out_the_full_check_rules_out_at_the_stop(arm, name, end,
                                                                             turn):
     """Every candidate the prescreen rules out fails the full check's first phase (the stop,
-    the fingers holding), at least as deeply. At each end some are ruled out and some pass."""
+    the fingers holding), at least as deeply. In each case some are ruled out and some pass."""
     from tenaci_opt.program.goals import task_goals
     from tenaci_opt.program.tasks import task_scene
     from tenaci_opt.task_planner.candidates import enumerate_candidates
