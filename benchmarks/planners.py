@@ -1,8 +1,8 @@
 """Optimised against baseline-scaled, task by task, and each optimised motion against a lower
-bound on what any planner could achieve: the larger of TOPP-RA's time-optimal duration on the
-optimised joint path (velocity and acceleration limits) and ruckig's time-optimal
-rest-to-rest duration between the motion's end configurations (velocity, acceleration and
-jerk limits). Everything runs in this process.
+bound on what any planner could achieve (`tenaci_opt.studies.time_bound`): the larger of
+ruckig's jerk-limited rest-to-rest optimum between the motion's ends and TOPP-RA's
+time-optimal timing of the optimised joint path, each joint's speed held to what the jerk
+lets it reach from rest at either end. Everything runs in this process.
 
     pip install -e '.[bench]' && python benchmarks/planners.py [--tasks 2a-demo-day ...]
 
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm, plan_task
+from tenaci_opt.studies.time_bound import motion_bound, ruckig_duration
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 
@@ -73,49 +74,6 @@ def stack_timings(stack: Path, cached_runs: int = 3) -> None:
           f"cached (goal < 3 s); planned again in the same process: "
           f"{np.median(cached[:, 1]):.2f} s (and {again_empty:.2f}), one motion at a time "
           f"{np.median(cached[:, 2]):.2f} s\n")
-
-
-def toppra_duration(q: np.ndarray, limits) -> float:
-    import toppra
-    import toppra.algorithm as algorithm
-    import toppra.constraint as constraint
-
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(q, axis=0), axis=1) > 1e-9])
-    q = q[keep]
-    if len(q) < 2:
-        return 0.0
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
-    path = toppra.SplineInterpolator(s / s[-1], q)
-    v, a = np.array(limits.velocity), np.array(limits.acceleration)
-    instance = algorithm.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-                                 constraint.JointAccelerationConstraint(
-                                     np.column_stack([-a, a]))],
-                                path, parametrizer="ParametrizeConstAccel")
-    trajectory = instance.compute_trajectory()
-    return float(trajectory.duration) if trajectory is not None else float("nan")
-
-
-def jerk_cost(q0, q1, limits, with_jerk: float) -> float:
-    """How much longer ruckig's exact rest-to-rest optimum between q0 and q1 takes with the
-    jerk bound (`with_jerk`, s) than without it: what the jerk-blind TOPP-RA term of the
-    bound never charges."""
-    free = replace(limits, jerk=tuple(np.array(limits.jerk) * 1e4))
-    unlimited = ruckig_duration(q0, q1, free)
-    return with_jerk / unlimited if unlimited > 0 else float("nan")
-
-
-def ruckig_duration(q0, q1, limits) -> float:
-    from ruckig import InputParameter, Ruckig, Trajectory
-
-    generator = Ruckig(4)
-    given = InputParameter(4)
-    given.current_position, given.target_position = list(q0), list(q1)
-    given.max_velocity = list(limits.velocity)
-    given.max_acceleration = list(limits.acceleration)
-    given.max_jerk = list(limits.jerk)
-    trajectory = Trajectory(4)
-    generator.calculate(given, trajectory)
-    return float(trajectory.duration)
 
 
 def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[float]:
@@ -191,9 +149,10 @@ def main() -> None:
     kept = replace(arm.limits, velocity=tuple(v * VELOCITY_SHARE for v in arm.limits.velocity))
     print(f"{'task':<26}{'scaled s':>9}{'optim s':>9}{'ratio':>7}{'whole s':>13}{'ratio':>7}"
           f"{'transit mm':>12}{'anywhere mm':>13}{'solve med/p95 ms':>18}{'task s':>8}"
-          f"{'fallbk':>7}{'vs bound med/max':>18}{'jerk cost':>10}")
-    all_solves, all_ratios, all_jerk_costs, exact_ratios, all_iterations = [], [], [], [], []
-    kept_ratios, jerk_lengthened = [], []
+          f"{'fallbk':>7}{'vs bound med/max':>18}")
+    all_solves, all_iterations = [], []
+    ratios_by = {"bound": [], "at the kept velocity": [], "without the ramps": []}
+    binding: list[str] = []
     for path in paths:
         scaled = plan_task(path, "baseline-scaled", arm, margin=0.005)
         started = time.perf_counter()
@@ -202,28 +161,21 @@ def main() -> None:
         report = OptimiserReport.of(optimised.plan).motions
         solves = [m.solve_s * 1000 for m in report if m.solve_s is not None]
         all_iterations += [sum(m.iterations.values()) for m in report if m.iterations]
-        ratios, jerk_costs = [], []
+        ratios = []
         for stage in optimised.plan.stages:
             if stage.interpolation != "optimised" or stage.duration < 1e-6 or \
                     np.ptp(stage.q, axis=0).max() < 1e-6:
                 continue
-            # TOPP-RA finds nothing on some very short strokes (nan): ruckig's bound alone
-            toppra = toppra_duration(stage.q, arm.limits)
-            ruckig = ruckig_duration(stage.q[0], stage.q[-1], arm.limits)
-            bound = float(np.fmax(toppra, ruckig))
-            ratios.append(stage.duration / bound)
-            kept_toppra = toppra_duration(stage.q, kept)
-            kept_ruckig = ruckig_duration(stage.q[0], stage.q[-1], kept)
-            kept_ratios.append(stage.duration / float(np.fmax(kept_toppra, kept_ruckig)))
-            if not toppra > ruckig:  # the bound is ruckig's exact jerk-limited optimum
-                exact_ratios.append(stage.duration / bound)
-            else:  # what the jerk bound might add to TOPP-RA's term: an estimate, no bound
-                jerk_lengthened.append(stage.duration / (kept_toppra * jerk_cost(
-                    stage.q[0], stage.q[-1], kept, kept_ruckig)))
-            jerk_costs.append(jerk_cost(stage.q[0], stage.q[-1], arm.limits, ruckig))
+            bound = motion_bound(stage.q, arm.limits)
+            ratios.append(stage.duration / bound.seconds)
+            binding.append(bound.binding)
+            ratios_by["at the kept velocity"].append(
+                stage.duration / motion_bound(stage.q, kept).seconds)
+            # the bound before the ramps (TOPP-RA finds nothing on some very short strokes)
+            ratios_by["without the ramps"].append(
+                stage.duration / float(np.fmax(bound.toppra, bound.ruckig)))
         all_solves += solves
-        all_ratios += ratios
-        all_jerk_costs += jerk_costs
+        ratios_by["bound"] += ratios
 
         def mm(planned, key):
             value = getattr(planned.plan.verification.report, key)
@@ -239,29 +191,25 @@ def main() -> None:
         print(f"{path.stem:<26}{scaled.plan.duration:>9.2f}{optimised.plan.duration:>9.2f}"
               f"{optimised.plan.duration / scaled.plan.duration:>7.2f}{whole:>13}"
               f"{optimised.plan.whole_time / scaled.plan.whole_time:>7.2f}{transit:>12}"
-              f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}"
-              f"{np.nanmedian(jerk_costs) if jerk_costs else np.nan:>10.3f}")
+              f"{anywhere:>13}{solve:>18}{task_seconds:>8.1f}{fallbacks:>7}{bound_text:>18}")
     print("whole s: the whole task as planned (motions and the holds for the gripper, the "
           "same gripper model for both), baseline-scaled/optimised, and their ratio;")
     print("transit mm: minimum FCL clearance away from the grasp and release legs (where the "
           "5 mm margin applies), baseline-scaled / optimised;\nanywhere mm: including those "
-          "legs and the stops the task fixed;\njerk cost: median over the motions of ruckig's "
-          "rest-to-rest optimum between the motion's ends with the jerk bound / without it")
+          "legs and the stops the task fixed")
     if all_solves:
+        ratios = ratios_by["bound"]
+        counts = {name: binding.count(name) for name in ("toppra_ramps", "ruckig", "toppra")}
         print(f"all motions: median solve {np.median(all_solves):.0f} ms (goal 30; a median "
-              f"{np.median(all_iterations):.0f} iterations), optimised / "
-              f"lower bound median {np.median(all_ratios):.3f} (goal 1.05); the jerk bound "
-              f"lengthens ruckig's own optimum between the same ends by a median "
-              f"{np.nanmedian(all_jerk_costs):.3f}x, which the bound's TOPP-RA term leaves out; "
-              f"against the bound at the velocity the plans keep to ({VELOCITY_SHARE} of the "
-              f"arm's) the median is {np.median(kept_ratios):.3f}; "
-              f"on the {len(exact_ratios)} of {len(all_ratios)} motions where ruckig's term "
-              f"is the larger (an exact jerk-limited optimum, though of a path without the "
-              f"legs) the median is {np.median(exact_ratios):.3f}; on the other "
-              f"{len(jerk_lengthened)}, against TOPP-RA's term at the kept velocity lengthened "
-              f"by ruckig's jerk cost between the same ends (an estimate of what the jerk "
-              f"bound adds, not a bound) the median is "
-              f"{np.nanmedian(jerk_lengthened) if jerk_lengthened else np.nan:.3f}\n")
+              f"{np.median(all_iterations):.0f} iterations)")
+        print(f"optimised / lower bound over the {len(ratios)} motions: median "
+              f"{np.median(ratios):.4f} (goal 1.05), least {np.min(ratios):.4f}; the bound is "
+              f"TOPP-RA's with the jerk's ramps on {counts['toppra_ramps']}, ruckig's on "
+              f"{counts['ruckig']}, TOPP-RA's without the ramps on {counts['toppra']}")
+        print(f"against the bound at the velocity the plans keep to ({VELOCITY_SHARE} of the "
+              f"arm's): median {np.median(ratios_by['at the kept velocity']):.4f}; against the "
+              f"bound without the ramps (TOPP-RA and ruckig alone): median "
+              f"{np.nanmedian(ratios_by['without the ramps']):.4f}\n")
 
     solver_table(arm, [p for p in paths if p.stem in ("2a-demo-day", "2b-demo-day",
                                                       "2c-demo-day", "3-demo-day")])
