@@ -29,7 +29,7 @@ from .candidates import (
 )
 from .contacts import (
     Miss,
-    object_miss,
+    path_miss,
 )
 from .end_checks import EndChecks, Screens, Verdict, check, cube_lifted, phases
 from .estimate import rest_to_rest
@@ -128,13 +128,8 @@ def check_both(pick: EndChecks, place: Callable[[], EndChecks], legs_pick: np.nd
 def _path_miss(transfer: Transfer, source: SceneObject, supports: frozenset[str],
                where: str) -> Miss | None:
     """The carried cube's worst contact along one leg, from `source` up."""
-    worst = None
-    for h in LEG_HEIGHTS:
-        miss = object_miss(cube_lifted(source, h), transfer.during, supports,
-                           f"as it is {where}", body=f"carried {transfer.cube}")
-        if miss is not None and (worst is None or miss.shortfall > worst.shortfall):
-            worst = miss
-    return worst
+    return path_miss([cube_lifted(source, h) for h in LEG_HEIGHTS], transfer.during, supports,
+                     f"as it is {where}", body=f"carried {transfer.cube}")
 
 
 class _LoweredCubeTouches(Exception):

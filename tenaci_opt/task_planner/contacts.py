@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from ..core.box_overlap import TOUCHING, penetration_grown
+from ..core.box_overlap import TOUCHING, penetration, penetration_grown
+from ..core.shapes import world_aabb
 from ..robot.arm import Arm
 from ..robot.collision_bodies import GRIPPER_BODIES, body_frames, body_primitives
 from ..world.collision import (
@@ -335,28 +336,74 @@ def contacts_at(around: Surroundings, pose: np.ndarray, pairs: np.ndarray, floor
         _floor_contacts(pose, floor, required, index))
 
 
-def object_miss(obj: SceneObject, objects, supports: frozenset[str], where: str,
-                body: str | None = None) -> Miss | None:
-    """The worst contact of `obj` (a carried cube at one pose) with `objects` and the floor:
-    its supports may touch it up to the tolerance, nothing else may come within the buffer."""
-    mine = _boxes_of(obj)
-    others = [_boxes_of(o) for o in objects if o.name != obj.name]
+def path_miss(poses: list[SceneObject], objects, supports: frozenset[str], where: str,
+              body: str | None = None) -> Miss | None:
+    """The worst contact of a carried object at each of its `poses` (one object moved) with
+    `objects` and the floor, the first of the worst in the poses' order: its supports may
+    touch it up to the tolerance, nothing else may come within the buffer. Two boxes are
+    measured on their separating axes, all pairs at once; FCL measures only those the axes
+    leave nearer than needed."""
+    name = poses[0].name
+    others = [_boxes_of(o) for o in objects if o.name != name]
     solids = [solid for boxes in others for solid in boxes.solids]
-    near = _near(mine.lo.min(axis=0), mine.hi.max(axis=0),
-                 np.concatenate([b.lo for b in others]), np.concatenate([b.hi for b in others]),
-                 _NEAR) if others else np.zeros(0, dtype=bool)
+    supported = np.array([solid.owner in supports for solid in solids], dtype=bool)
+    needed = np.where(supported, -CONTACT_TOLERANCE, LEG_BUFFER)
+    found: list[tuple[tuple[int, int, int], Miss]] = []  # (pose, other solid, own solid)
+    floor_needed = -CONTACT_TOLERANCE if FLOOR.name in supports else LEG_BUFFER
+    for k, obj in enumerate(poses):
+        height = _object_height(obj)
+        if height < floor_needed:
+            found.append(((k, -1, -1), Miss(body or name, FLOOR.name, height, floor_needed,
+                                            where)))
+    if solids:
+        found += _solid_misses(poses, others, solids, needed, where, body or name)
+    if not found:
+        return None
+    # the first of the worst, as a scan in (pose, floor then other solids, own solid) order
+    return min(found, key=lambda item: (-item[1].shortfall, item[0]))[1]
+
+
+def _solid_misses(poses: list[SceneObject], others: list, solids: list, needed: np.ndarray,
+                  where: str, body: str) -> list[tuple[tuple[int, int, int], Miss]]:
+    """Each pair of a pose's solid and another object's nearer than it needs, as `path_miss`
+    orders them."""
+    lo = np.concatenate([b.lo for b in others])
+    hi = np.concatenate([b.hi for b in others])
+    centres = np.concatenate([b.centres for b in others])
+    axes = np.concatenate([b.axes for b in others])
+    halves = np.concatenate([b.halves for b in others])
+    is_box = np.concatenate([b.is_box for b in others])
+    pairs = []  # (pose, other solid, own solid, own primitive)
+    for k, obj in enumerate(poses):
+        primitives = obj.world_primitives()
+        own_lo, own_hi = zip(*(world_aabb(p.pose, p.half_extents) for p in primitives),
+                             strict=True)
+        near = _near(np.min(own_lo, axis=0), np.max(own_hi, axis=0), lo, hi, _NEAR)
+        pairs += [(k, int(j), i, p) for j in np.flatnonzero(near)
+                  for i, p in enumerate(primitives)]
+    if not pairs:
+        return []
+    both_boxes = np.array([is_box[j] and p.kind == "box" for _, j, _, p in pairs])
+    depth = np.full(len(pairs), -np.inf)
+    boxed = np.flatnonzero(both_boxes)
+    if boxed.size:
+        own = np.array([pairs[n][3].pose for n in boxed])
+        others_at = np.array([pairs[n][1] for n in boxed])
+        depth[boxed] = penetration(own[:, :3, 3], own[:, :3, :3],
+                                   np.array([pairs[n][3].half_extents for n in boxed]),
+                                   centres[others_at], axes[others_at], halves[others_at])
     request = fcl.DistanceRequest(enable_signed_distance=True)
-    worst = None
-    height = _object_height(obj)
-    required = -CONTACT_TOLERANCE if FLOOR.name in supports else LEG_BUFFER
-    if height < required:
-        worst = Miss(body or obj.name, FLOOR.name, height, required, where)
-    for other in (solids[i] for i in np.flatnonzero(near)):
-        required = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
-        for solid in mine.solids:
-            distance = solids_distance(solid, other, request)
-            if distance < required:
-                miss = Miss(body or obj.name, other.owner, distance, required, where)
-                if worst is None or miss.shortfall > worst.shortfall:
-                    worst = miss
-    return worst
+    out = []
+    moved: dict[int, list] = {}  # the poses' own solids, built only for FCL
+    for n, (k, j, i, _) in enumerate(pairs):
+        if both_boxes[n] and depth[n] >= -TOUCHING:
+            distance = -float(depth[n])
+        elif both_boxes[n] and -depth[n] >= needed[j]:
+            continue  # the axes part them by at least what is needed
+        else:
+            own_solids = moved.setdefault(k, static_solids([poses[k]]))
+            distance = solids_distance(own_solids[i], solids[j], request)
+        if distance < needed[j]:
+            out.append(((k, j, i), Miss(body, solids[j].owner, distance, float(needed[j]),
+                                        where)))
+    return out

@@ -653,19 +653,83 @@ def test_a_cube_resting_on_the_board_does_not_touch_it_deeper_than_it_is(arm):
     it; the carried cube's check measures the board as a plane: a cube standing on it, at any
     yaw, touches it at 0, one pushed 2 mm in is 2 mm deep, and where the board is not its
     support, even touching it is a miss."""
-    from tenaci_opt.task_planner.contacts import LEG_BUFFER, object_miss
+    from tenaci_opt.task_planner.contacts import LEG_BUFFER, path_miss
     from tenaci_opt.world.scene import make_cube
 
     for yaw in (0.0, 0.11, 1.46, math.pi / 2 + 1e-12):
         cube = make_cube("c", 0.025, 0.225, 0.0, "up", yaw=yaw)
-        assert object_miss(cube, (), frozenset({"floor"}), "here") is None
+        assert path_miss([cube], (), frozenset({"floor"}), "here") is None
         sunk = make_cube("c", 0.025, 0.225, -0.002, "up", yaw=yaw)
-        miss = object_miss(sunk, (), frozenset({"floor"}), "here")
+        miss = path_miss([sunk], (), frozenset({"floor"}), "here")
         assert miss is not None and miss.obj == "floor"
         assert miss.distance == pytest.approx(-0.002, abs=1e-9)
-        miss = object_miss(cube, (), frozenset(), "here")
+        miss = path_miss([cube], (), frozenset(), "here")
         assert miss is not None and miss.required == LEG_BUFFER
         assert miss.distance == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_carried_cube_s_path_check_finds_what_measuring_every_pair_finds():
+    """`path_miss` measures box pairs on their separating axes and leaves to FCL only those
+    the axes do not part by enough: its worst miss is the one that measuring every near pair
+    with `solids_distance` finds, for cubes lowered into holders off centre, beside another
+    cube, and leaning."""
+    from fcl import DistanceRequest
+
+    from tenaci_opt.core.shapes import transform
+    from tenaci_opt.program.tasks import task_scene
+    from tenaci_opt.task_planner.contacts import (
+        CONTACT_TOLERANCE,
+        LEG_BUFFER,
+        _object_height,
+        path_miss,
+    )
+    from tenaci_opt.world.collision import solids_distance, static_solids
+    from tenaci_opt.world.scene import make_cube
+
+    def every_pair(poses, objects, supports):
+        worst = None
+        request = DistanceRequest(enable_signed_distance=True)
+        for obj in poses:
+            height = _object_height(obj)
+            floor = -CONTACT_TOLERANCE if "floor" in supports else LEG_BUFFER
+            misses = [(floor - height, "floor", height)] if height < floor else []
+            for other in static_solids([o for o in objects if o.name != obj.name]):
+                needed = -CONTACT_TOLERANCE if other.owner in supports else LEG_BUFFER
+                for own in static_solids([obj]):
+                    distance = solids_distance(own, other, request)
+                    if distance < needed:
+                        misses.append((needed - distance, other.owner, distance))
+            for miss in misses:
+                if worst is None or miss[0] > worst[0]:
+                    worst = miss
+        return worst
+
+    scene = task_scene(load_task(REPO / "tasks" / "2c-demo-day.toml"))
+    holder = next(o for o in scene.objects if o.kind == "holder")
+    floor = scene.holder.floor
+    x, y = holder.pose[:2, 3]
+    rng = np.random.default_rng(3)
+    missed = []
+    for _ in range(60):
+        dx, dy = rng.uniform(-0.0023, 0.0023, 2)
+        bottom = floor + rng.uniform(-0.0013, 0.001)
+        yaw = math.atan2(y, x) + rng.uniform(-0.03, 0.03)
+        cube = make_cube("carried", x + dx, y + dy, bottom, "up", yaw=yaw)
+        apart = 0.025 + rng.uniform(0.0, 0.0015)  # centre to centre, along a face's normal
+        beside = make_cube("beside", x + dx + apart * math.cos(yaw),
+                           y + dy + apart * math.sin(yaw), bottom, "up", yaw=yaw)
+        objects = [*(o for o in scene.objects if o.kind != "cube"), beside]
+        poses = [cube.moved_to(transform((0.0, 0.0, h)) @ cube.pose)
+                 for h in (0.0, 0.015, 0.03)]
+        supports = frozenset({holder.name})
+        found = path_miss(poses, objects, supports, "here")
+        expected = every_pair(poses, objects, supports)
+        assert (found is None) == (expected is None)
+        if found is not None:
+            assert (found.obj, found.distance) == pytest.approx((expected[1], expected[2]),
+                                                                abs=1e-12)
+            missed.append(found.obj)
+    assert 10 < len(missed) < 50 and len(set(missed)) > 1
 
 
 @pytest.mark.parametrize("tilt", [MAX_TILT, -MAX_TILT])
