@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm, plan_task
-from tenaci_opt.studies.time_bound import motion_bound, ruckig_duration
+from tenaci_opt.studies import motion_bound, ruckig_duration
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 

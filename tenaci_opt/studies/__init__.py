@@ -1,5 +1,5 @@
-"""Studies built on the planners: the report's squares and the drawing's accuracy-time
-trade-off over the servo model's band."""
+"""Studies built on the planners: the report's squares, the drawing's accuracy-time
+trade-off over the servo model's band, and the lower bound of a motion's time."""
 
 from .drawing_tradeoff import (
     VISIBLE,
@@ -16,9 +16,15 @@ from .drawing_tradeoff import (
     simulated_drawing,
 )
 from .squares import TracedSquare, trace_all_squares
+from .time_bound import MotionBound, motion_bound, reach_speed, ruckig_duration, toppra_duration
 
 __all__ = [
     "VISIBLE",
+    "MotionBound",
+    "motion_bound",
+    "reach_speed",
+    "ruckig_duration",
+    "toppra_duration",
     "coursework_scale",
     "baseline_point",
     "drawing_band",

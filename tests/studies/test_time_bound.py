@@ -4,7 +4,7 @@ can beat."""
 import numpy as np
 import pytest
 
-from tenaci_opt.studies.time_bound import (
+from tenaci_opt.studies import (
     motion_bound,
     reach_speed,
     ruckig_duration,
