@@ -401,8 +401,9 @@ def _solid_misses(poses: list[SceneObject], others: list, solids: list, needed: 
         elif both_boxes[n] and -depth[n] >= needed[j]:
             continue  # the axes part them by at least what is needed
         else:
-            own_solids = moved.setdefault(k, static_solids([poses[k]]))
-            distance = solids_distance(own_solids[i], solids[j], request)
+            if k not in moved:
+                moved[k] = static_solids([poses[k]])
+            distance = solids_distance(moved[k][i], solids[j], request)
         if distance < needed[j]:
             out.append(((k, j, i), Miss(body, solids[j].owner, distance, float(needed[j]),
                                         where)))
