@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm, plan_task
-from tenaci_opt.studies import motion_bound, ruckig_duration
+from tenaci_opt.studies import motion_bound
+from tenaci_opt.task_planner import rest_to_rest
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 
@@ -93,7 +94,7 @@ def free_motion_ratios(arm, intervals: int, trials: int, seed: int = 0) -> list[
     for _ in range(trials):
         q0, q1 = rng.uniform(lower, upper), rng.uniform(lower, upper)
         solution = solve_unobstructed(arm, q0, q1, intervals, settings)
-        ratios.append(solution.duration / ruckig_duration(q0, q1, same))
+        ratios.append(solution.duration / rest_to_rest(same, q0, q1))
     return ratios
 
 

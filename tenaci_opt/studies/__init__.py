@@ -16,14 +16,13 @@ from .drawing_tradeoff import (
     simulated_drawing,
 )
 from .squares import TracedSquare, trace_all_squares
-from .time_bound import MotionBound, motion_bound, reach_speed, ruckig_duration, toppra_duration
+from .time_bound import MotionBound, motion_bound, reach_speed, toppra_duration
 
 __all__ = [
     "VISIBLE",
     "MotionBound",
     "motion_bound",
     "reach_speed",
-    "ruckig_duration",
     "toppra_duration",
     "coursework_scale",
     "baseline_point",

@@ -4,7 +4,8 @@ planners (`benchmarks/planners.py`, docs/optimiser.md).
 The bound is the larger of two terms, each a time that no trajectory within the arm's limits
 can beat:
 
-- `ruckig_duration`: the jerk-limited optimum between the motion's two ends, on any path;
+- `rest_to_rest`: ruckig's jerk-limited optimum between the motion's two ends, on any path
+  (the task planner's estimate);
 - `toppra_duration` with `jerk_ramps`: TOPP-RA's time-optimal timing of the path itself, with
   the velocity and acceleration bounds and the jerk's ramps at the ends. A joint that starts
   at rest with no acceleration cannot reach any speed at once: after moving a distance `d`
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..robot.limits import JointLimits
+from ..task_planner.estimate import rest_to_rest
 
 RAMP_GRID = np.geomspace(1e-7, 0.1, 40)  # path positions near each end where the speed bound
 # grows fastest: on an even grid alone, TOPP-RA undercounts the time of the first and last steps
@@ -106,20 +108,6 @@ def toppra_duration(q: np.ndarray, limits: JointLimits, jerk_ramps: bool = False
     return float(trajectory.duration) if trajectory is not None else float("nan")
 
 
-def ruckig_duration(q0, q1, limits: JointLimits) -> float:
-    """ruckig's jerk-limited rest-to-rest optimum between two configurations."""
-    from ruckig import InputParameter, Ruckig, Trajectory
-
-    given = InputParameter(4)
-    given.current_position, given.target_position = list(q0), list(q1)
-    given.max_velocity = list(limits.velocity)
-    given.max_acceleration = list(limits.acceleration)
-    given.max_jerk = list(limits.jerk)
-    trajectory = Trajectory(4)
-    Ruckig(4).calculate(given, trajectory)
-    return float(trajectory.duration)
-
-
 @dataclass(frozen=True)
 class MotionBound:
     """A motion's lower bound (s) and its terms; NaN where TOPP-RA found no timing. TOPP-RA
@@ -143,5 +131,5 @@ class MotionBound:
 def motion_bound(q: np.ndarray, limits: JointLimits) -> MotionBound:
     """The lower bound of a rest-to-rest motion through the set-points `q` (n, 4)."""
     q = np.asarray(q, float)
-    return MotionBound(ruckig_duration(q[0], q[-1], limits), toppra_duration(q, limits),
+    return MotionBound(rest_to_rest(limits, q[0], q[-1]), toppra_duration(q, limits),
                        toppra_duration(q, limits, jerk_ramps=True))

@@ -7,9 +7,9 @@ import pytest
 from tenaci_opt.studies import (
     motion_bound,
     reach_speed,
-    ruckig_duration,
     toppra_duration,
 )
+from tenaci_opt.task_planner import rest_to_rest
 
 from ..conftest import TASKS
 
@@ -64,7 +64,7 @@ def test_on_a_straight_joint_path_the_ramped_bound_lies_between_toppra_and_rucki
         q[:, 2] = np.linspace(0.0, -distance / 3, 40)
         ramped = toppra_duration(q, limits, jerk_ramps=True)
         # on a straight path ruckig's optimum is a trajectory along it: no bound exceeds it
-        assert ramped <= ruckig_duration(q[0], q[-1], limits) * (1 + 1e-3)
+        assert ramped <= rest_to_rest(limits, q[0], q[-1]) * (1 + 1e-3)
         assert ramped > toppra_duration(q, limits)
 
 
