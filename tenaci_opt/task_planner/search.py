@@ -112,10 +112,20 @@ class _Search:
         # (world, cube, site) -> what the cube is let go onto there, and what it stands on
         self.grounds: dict[tuple, tuple[float, frozenset[str], frozenset[str]]] = {}
         self.grasps = Grasps()
+        self.free: dict[tuple, list[tuple[float, float]]] = {}  # (world, from, to) -> sites
         self.references: dict[tuple, tuple] = {}  # (transfer key, step index) -> candidate, note
         self.reference = reference_transfers(task, arm, program)
         self.reserved = [c.start for c in task.cubes] + [c.finish for c in task.cubes
                                                          if c.finish is not None]
+
+    def sites(self, objects: dict[str, SceneObject], here, towards
+              ) -> list[tuple[float, float]]:
+        """`free_sites` in this world, kept: each pass of the search asks again."""
+        key = (tuple(objects.values()), here, towards)
+        if key not in self.free:
+            self.free[key] = free_sites(self.arm, self.scene, objects.values(), self.reserved,
+                                        here, towards)
+        return self.free[key]
 
     # -- one transfer -------------------------------------------------------------------
 
@@ -229,8 +239,7 @@ class _Search:
                 if not (relocate and not moved):
                     return None
                 # no one grasp reaches both ends: put the cube down where it can be taken again
-                for site in free_sites(self.arm, self.scene, objects.values(), self.reserved,
-                                       here, intent.finish):
+                for site in self.sites(objects, here, intent.finish):
                     done = attempt(objects, site, 0.0, objects[name].red, "move to a free site",
                                    steps)
                     if done is not None and (found := extend(done[0], k, done[1], True)):
@@ -240,9 +249,8 @@ class _Search:
             last = k == len(sequence) - 1
             sites = [(intent.finish if last else here,
                       "rotate" if at_finish or not last else "rotate on the way")]
-            sites += [(site, "rotate at a free site") for site in
-                      free_sites(self.arm, self.scene, objects.values(), self.reserved, here,
-                                 intent.finish)]
+            sites += [(site, "rotate at a free site")
+                      for site in self.sites(objects, here, intent.finish)]
             for j, (site, action) in enumerate(sites):
                 done = attempt(objects, site, TURN[sequence[k]], red_after, action, steps)
                 if done is not None and (found := extend(done[0], k + 1, done[1], moved)):
