@@ -104,7 +104,8 @@ class Primitive:
 
 
 def world_aabb(poses: np.ndarray, half_extents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """AABBs of boxes with local half extents (3,) at world poses (..., 4, 4): (lo, hi)."""
+    """AABBs of boxes with local half extents (3,), or one set per pose (..., 3), at world
+    poses (..., 4, 4): (lo, hi)."""
     centre = poses[..., :3, 3]
-    reach = np.abs(poses[..., :3, :3]) @ half_extents
+    reach = (np.abs(poses[..., :3, :3]) @ np.asarray(half_extents)[..., None])[..., 0]
     return centre - reach, centre + reach

@@ -231,7 +231,7 @@ def _object_contacts(around: Surroundings, pose: np.ndarray, checked: np.ndarray
         return Contacts.none(around.owners)
     checked = np.broadcast_to(checked, (len(pose), *checked.shape[-2:]))
     halves = _HALVES[index]
-    lo, hi = world_aabb_of(pose, halves)
+    lo, hi = world_aabb(pose, halves)
     # pairs whose boxes come near for some sample first: most objects are far from the arm
     solid, static = np.nonzero(_near(lo.min(axis=0)[:, None], hi.max(axis=0)[:, None],
                                      around.lo[None], around.hi[None], required)
@@ -298,12 +298,6 @@ def tool_solids() -> np.ndarray:
 def floor_checked(allowed: frozenset) -> np.ndarray:
     """(solids,) bool: the arm's solids whose contact with the board is not allowed."""
     return np.array([(solid.body, "floor") not in allowed for solid in _ROBOT])
-
-
-def world_aabb_of(poses: np.ndarray, halves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) of boxes with half extents `halves` (..., 3) at world poses (..., 4, 4)."""
-    reach = np.einsum("...ij,...j->...i", np.abs(poses[..., :3, :3]), halves)
-    return poses[..., :3, 3] - reach, poses[..., :3, 3] + reach
 
 
 def arm_poses(around: Surroundings, q: np.ndarray, opening,
@@ -376,9 +370,9 @@ def _solid_misses(poses: list[SceneObject], others: list, solids: list, needed: 
     pairs = []  # (pose, other solid, own solid, own primitive)
     for k, obj in enumerate(poses):
         primitives = obj.world_primitives()
-        own_lo, own_hi = zip(*(world_aabb(p.pose, p.half_extents) for p in primitives),
-                             strict=True)
-        near = _near(np.min(own_lo, axis=0), np.max(own_hi, axis=0), lo, hi, _NEAR)
+        own_lo, own_hi = world_aabb(np.array([p.pose for p in primitives]),
+                                    np.array([p.half_extents for p in primitives]))
+        near = _near(own_lo.min(axis=0), own_hi.max(axis=0), lo, hi, _NEAR)
         pairs += [(k, int(j), i, p) for j in np.flatnonzero(near)
                   for i, p in enumerate(primitives)]
     if not pairs:
