@@ -31,7 +31,15 @@ from .contacts import (
     Miss,
     path_miss,
 )
-from .end_checks import EndChecks, Screens, Verdict, check, cube_lifted, phases
+from .end_checks import (
+    PRESCREENS,
+    EndChecks,
+    Screens,
+    Verdict,
+    check,
+    cube_lifted,
+    phases,
+)
 from .estimate import rest_to_rest
 from .grip import Grip, GripTable, grip_table
 from .transfer import Transfer
@@ -67,7 +75,8 @@ class Grasps:
     # finer grips about a transfer's nearest misses, by those misses' grips: transfers of one
     # cube that miss alike share the table, and so what is learnt of its grasps
     refined: dict[tuple, GripTable] = field(default_factory=dict)
-    shapes: Screens = field(default_factory=Screens)  # the prescreen's, at either end
+    # the prescreen's, at either end, kept for the process
+    shapes: Screens = field(default_factory=lambda: PRESCREENS)
 
     def table_around(self, candidates: list[Candidate]) -> GripTable:
         key = tuple((round(c.pitch_pick, 9), round(c.grip.along, 9), round(c.grip.up, 9))

@@ -8,6 +8,7 @@ end where those stand alike about the cube (`Screens`).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +37,7 @@ from .contacts import (
     tool_solids,
     world_of,
 )
+from .grip import GripTable
 from .transfer import Transfer
 
 FOREARM = OPENMANIPULATOR_X_DH[5].a  # m from the elbow to the wrist
@@ -182,19 +184,28 @@ def check(checks: EndChecks, legs: np.ndarray) -> list[Verdict]:
 
 @dataclass
 class Screens:
-    """The prescreen's misses kept by what they depend on alone: the held solids as the
-    fingers meet them (`EndChecks.held_shape`), the grip table, the pitch added to its rows
-    (a release's turn and lean) and the row. Cubes in like holders, or on like supports,
-    share them. A miss is kept as (body, the held solid's place in the key or the board
-    after them, distance, distance needed)."""
+    """The prescreen's misses kept by what they depend on alone: the arm, the held solids as
+    the fingers meet them (`EndChecks.held_shape`), the grip table, the pitch added to its
+    rows (a release's turn and lean) and the row. Cubes in like holders, or on like supports,
+    share them, in one task and in the next one a batch plans (`PRESCREENS`). A miss is kept
+    as (body, the held solid's place in the key or the board after them, distance, distance
+    needed). The least recently used of more than `most` keys are let go."""
 
-    kept: dict[tuple, dict[int, tuple[str, int, float, float] | None]] = field(
-        default_factory=dict)
+    most: int = 2048
+    kept: OrderedDict[tuple, dict[int, tuple[str, int, float, float] | None]] = field(
+        default_factory=OrderedDict)
 
-    def of(self, checks: EndChecks, table, added_pitch: float, rows: np.ndarray,
+    def of(self, checks: EndChecks, table: GripTable, added_pitch: float, rows: np.ndarray,
            legs: np.ndarray) -> list[Miss | None]:
         """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
-        kept = self.kept.setdefault((checks.held_shape, table, round(added_pitch, 9)), {})
+        key = (checks.world.world.arm, checks.held_shape, table.key, round(added_pitch, 9))
+        kept = self.kept.get(key)
+        if kept is None:
+            kept = self.kept[key] = {}
+            if len(self.kept) > self.most:
+                self.kept.popitem(last=False)
+        else:
+            self.kept.move_to_end(key)
         names = (*checks.held_names, FLOOR.name)
         fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
         for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):
@@ -203,6 +214,11 @@ class Screens:
         where = checks.phases[0].where
         return [None if (found := kept[int(row)]) is None else
                 Miss(found[0], names[found[1]], found[2], found[3], where) for row in rows]
+
+
+# The prescreen's misses kept for the process: like holders and supports recur from one
+# layout to the next, and what is kept depends on nothing else.
+PRESCREENS = Screens()
 
 
 def prescreen(checks: EndChecks, legs: np.ndarray) -> list[Miss | None]:

@@ -12,6 +12,7 @@ p_r - p_g, and it stands upright again when that is a multiple of a quarter turn
 from __future__ import annotations
 
 import functools
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,6 +120,15 @@ class GripTable:
     along: np.ndarray
     up: np.ndarray
     cover: np.ndarray
+
+    @functools.cached_property
+    def key(self) -> bytes:
+        """The table's contents as a key: equal tables, however built, share what is kept of
+        them (an identity would be reused once a table is gone)."""
+        digest = hashlib.blake2b(digest_size=16)
+        for values in (self.pitch, self.along, self.up):
+            digest.update(np.ascontiguousarray(values, dtype=float).tobytes())
+        return digest.digest()
 
 
 @functools.cache
