@@ -49,13 +49,15 @@ def one_layout(path: str) -> dict:
             choose_stops(task, arm, scene, program)
         except TaskInfeasibleError:
             pass
-        row.update(search_s=time.perf_counter() - started, status="refused", reason=str(exc))
+        row.update(search_s=time.perf_counter() - started, status="refused", reason=str(exc),
+                   alone_s=_search_alone(task, arm, scene, program))
         return row
     except TenaciError as exc:
         row.update(status="error", reason=str(exc))
         return row
     row["plan_s"] = time.perf_counter() - started
     row["search_s"] = plan.settings["task_planner"]["planning_s"]
+    row["alone_s"] = _search_alone(task, arm, task_scene(task), build_program(task, arm))
     report = OptimiserReport.of(plan)
     fallbacks = report.fallbacks
     if not plan.verification.passed:
@@ -85,6 +87,19 @@ def one_layout(path: str) -> dict:
     return row
 
 
+def _search_alone(task, arm, scene, program) -> float:
+    """The task planner's time with none of the prescreen's misses kept from other layouts,
+    as a single `plan` meets it."""
+    from tenaci_opt.task_planner import Screens, TaskInfeasibleError, choose_stops
+
+    started = time.perf_counter()
+    try:
+        choose_stops(task, arm, scene, program, prescreens=Screens())
+    except TaskInfeasibleError:
+        pass
+    return time.perf_counter() - started
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--count", type=int, default=100, help="layouts per kind")
@@ -111,8 +126,11 @@ def main():
     search = np.array([r["search_s"] for r in rows if "search_s" in r])
     share = np.array([r["search_s"] / r["plan_s"] for r in rows if "plan_s" in r
                       and r.get("status") != "refused"])
+    alone = np.array([r["alone_s"] for r in rows if "alone_s" in r])
     print(f"\ntask planner per task: median {np.median(search):.3f} s, max {search.max():.3f} s;"
           f" share of the whole plan time: median {np.median(share):.1%}, max {share.max():.1%}")
+    print(f"  the same with nothing kept from other layouts (a single plan): median "
+          f"{np.median(alone):.3f} s, max {alone.max():.3f} s")
     print(f"narrow fingers touching after the first pass: planned again at the narrow "
           f"opening on {sum(r.get('planned_narrow', False) for r in rows)} layouts, the "
           f"program's opening kept on {sum(r.get('program_openings', False) for r in rows)}")

@@ -31,6 +31,7 @@ from ..world.scene import Scene, SceneObject
 from ..world.world_state import support_height
 from .candidates import Candidate
 from .checks import Checked, Grasps, any_grasp_clear, clear_candidates
+from .end_checks import Screens
 from .placement import reference_candidate, reference_transfers
 from .ranking import Step, ranked
 from .sites import free_sites
@@ -106,12 +107,13 @@ def rotation_sequences(start: str, goal: str) -> list[tuple[Rotation, ...]]:
 
 
 class _Search:
-    def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None):
+    def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None,
+                 prescreens: Screens | None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
         # (world, cube, site) -> what the cube is let go onto there, and what it stands on
         self.grounds: dict[tuple, tuple[float, frozenset[str], frozenset[str]]] = {}
-        self.grasps = Grasps()
+        self.grasps = Grasps() if prescreens is None else Grasps(shapes=prescreens)
         self.free: dict[tuple, list[tuple[float, float]]] = {}  # (world, from, to) -> sites
         self.references: dict[tuple, tuple] = {}  # (transfer key, step index) -> candidate, note
         self.reference = reference_transfers(task, arm, program)
@@ -283,15 +285,18 @@ def _refusal(intent: CubeGoal, misses: list) -> str:
 
 
 def choose_stops(task: Task, arm: Arm, scene: Scene | None = None,
-                 program: Program | None = None) -> TaskStops | None:
+                 program: Program | None = None, prescreens: Screens | None = None
+                 ) -> TaskStops | None:
     """The searched stops of a cube task (move, rotate, stack); None for other kinds, which
     keep the reference's program (`program`, when it is already built, for its own stops).
-    TaskInfeasibleError when no candidate can do a step."""
+    `prescreens`: where the prescreen's misses are kept (default: for the process, shared
+    with the tasks planned before and after). TaskInfeasibleError when no candidate can do a
+    step."""
     if task.kind not in ("move", "rotate", "stack"):
         return None
     began = time.perf_counter()
     scene = scene or task_scene(task)
-    search = _Search(task, arm, scene, program)
+    search = _Search(task, arm, scene, program, prescreens)
     intents = list(task_goals(task))
     orders = [intents]
     if task.kind == "stack":

@@ -54,11 +54,11 @@ def _rounded(miss):
     return body, miss.obj, round(miss.distance, 9), miss.required, miss.where
 
 
-def test_what_the_store_serves_is_what_the_prescreen_measures(arm, monkeypatch):
+def test_what_the_store_serves_is_what_the_prescreen_measures(arm):
     store = _Checked()
-    monkeypatch.setattr(checks, "PRESCREENS", store)
     for name in ("hard-rotate-21-1", "hard-stack-34-48", "hard-rotate-35-19"):
-        choose_stops(load_task(REPO / "tests" / "data" / f"{name}.toml"), arm)
+        choose_stops(load_task(REPO / "tests" / "data" / f"{name}.toml"), arm,
+                     prescreens=store)
     assert store.served > 1000
 
 
@@ -67,23 +67,29 @@ def _stops(result):
             for c in result.chosen], result.estimate, result.order
 
 
-def test_a_task_planned_after_others_takes_the_stops_it_takes_alone(arm, monkeypatch):
+def test_a_task_planned_after_others_takes_the_stops_it_takes_alone(arm):
     warm = Screens()
-    monkeypatch.setattr(checks, "PRESCREENS", warm)
     for name in ("hard-rotate-21-1", "hard-stack-34-48"):
-        choose_stops(load_task(REPO / "tests" / "data" / f"{name}.toml"), arm)
+        choose_stops(load_task(REPO / "tests" / "data" / f"{name}.toml"), arm, prescreens=warm)
     task = load_task(REPO / "tests" / "data" / "hard-rotate-35-19.toml")
-    after_others = choose_stops(task, arm)
-    monkeypatch.setattr(checks, "PRESCREENS", Screens())
-    assert _stops(after_others) == _stops(choose_stops(task, arm))
+    after_others = choose_stops(task, arm, prescreens=warm)
+    assert _stops(after_others) == _stops(choose_stops(task, arm, prescreens=Screens()))
 
 
-def test_the_store_lets_the_least_recently_used_keys_go(arm, monkeypatch):
-    store = Screens(most=3)
+def test_by_default_the_tasks_of_a_process_share_one_store(arm, monkeypatch):
+    store = Screens()
     monkeypatch.setattr(checks, "PRESCREENS", store)
     choose_stops(load_task(REPO / "tests" / "data" / "hard-rotate-21-1.toml"), arm)
+    assert store.kept
+
+
+def test_the_store_lets_the_least_recently_used_keys_go(arm):
+    store = Screens(most=3)
+    choose_stops(load_task(REPO / "tests" / "data" / "hard-rotate-21-1.toml"), arm,
+                 prescreens=store)
     assert len(store.kept) == 3
     newest = list(store.kept)[-1]
-    choose_stops(load_task(REPO / "tests" / "data" / "hard-stack-34-48.toml"), arm)
+    choose_stops(load_task(REPO / "tests" / "data" / "hard-stack-34-48.toml"), arm,
+                 prescreens=store)
     assert len(store.kept) == 3
     assert newest not in store.kept  # the other task's holders and supports took its place
