@@ -300,6 +300,11 @@ def floor_checked(allowed: frozenset) -> np.ndarray:
     return np.array([(solid.body, "floor") not in allowed for solid in _ROBOT])
 
 
+_FRAMES = tuple(dict.fromkeys(solid.frame for solid in _ROBOT))  # the bodies they ride on
+_FRAME_OF = np.array([_FRAMES.index(solid.frame) for solid in _ROBOT])
+_LOCALS = np.array([solid.local for solid in _ROBOT])  # (solids, 4, 4) in their body's frame
+
+
 def arm_poses(around: Surroundings, q: np.ndarray, opening,
               solids: np.ndarray | None = None) -> np.ndarray:
     """(..., solids, 4, 4) world poses of the arm's solids (those of index `solids`, default
@@ -307,12 +312,11 @@ def arm_poses(around: Surroundings, q: np.ndarray, opening,
     batch)."""
     q = np.asarray(q, float)
     flat_opening = np.broadcast_to(np.asarray(opening, float), q.shape[:-1]).reshape(-1)
-    if solids is None:
-        poses = around.world.solid_poses(q.reshape(-1, 4), flat_opening, None)[1]
-    else:
-        frames = body_frames(around.world.arm, q.reshape(-1, 4), flat_opening).frames
-        poses = [frames[_ROBOT[i].frame] @ _ROBOT[i].local for i in solids]
-    return np.stack(poses, axis=1).reshape(*q.shape[:-1], len(poses), 4, 4)
+    frames = body_frames(around.world.arm, q.reshape(-1, 4), flat_opening).frames
+    index = np.arange(len(_ROBOT)) if solids is None else np.asarray(solids)
+    bodies = np.stack([frames[name] for name in _FRAMES], axis=1)  # (n, bodies, 4, 4)
+    poses = bodies[:, _FRAME_OF[index]] @ _LOCALS[index]
+    return poses.reshape(*q.shape[:-1], len(index), 4, 4)
 
 
 def solid_count(obj: SceneObject) -> int:
