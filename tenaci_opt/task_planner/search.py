@@ -108,7 +108,7 @@ def rotation_sequences(start: str, goal: str) -> list[tuple[Rotation, ...]]:
 
 class _Search:
     def __init__(self, task: Task, arm: Arm, scene: Scene, program: Program | None,
-                 prescreens: Screens | None):
+                 prescreens: Screens | None = None):
         self.task, self.arm, self.scene = task, arm, scene
         self.cache: dict[tuple, Checked] = {}
         # (world, cube, site) -> what the cube is let go onto there, and what it stands on
