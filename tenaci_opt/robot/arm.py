@@ -86,12 +86,13 @@ class Arm:
 
     # -- inverse kinematics -------------------------------------------------------------
 
-    def ik(self, poses) -> IKSolution:
-        """All four branches for (..., 4) poses; see `tenaci_opt.robot.ik.IKSolution`."""
-        return solve_ik(self.geometry, self.limits, poses)
+    def ik(self, poses, forward_only: bool = False) -> IKSolution:
+        """All four branches for (..., 4) poses, or the two that reach forward; see
+        `tenaci_opt.robot.ik.IKSolution`."""
+        return solve_ik(self.geometry, self.limits, poses, forward_only)
 
-    def ik_first_valid(self, poses) -> branches.BranchChoice:
-        return branches.first_valid(self.ik(poses))
+    def ik_first_valid(self, poses, forward_only: bool = False) -> branches.BranchChoice:
+        return branches.first_valid(self.ik(poses, forward_only))
 
     def ik_nearest(self, poses, q_seed) -> branches.BranchChoice:
         return branches.nearest_valid(self.ik(poses), q_seed, self.limits)

@@ -30,7 +30,7 @@ _REACH_TOLERANCE = 1e-9
 
 @dataclass(frozen=True)
 class IKSolution:
-    """Every branch of every pose.
+    """Every branch of every pose (or the forward ones: 2 branches, not 4).
 
     q: (..., 4, 4) servo angles (pose, branch, joint), wrapped to [-pi, pi); NaN where the
        branch cannot reach the pose.
@@ -56,8 +56,10 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return angle
 
 
-def solve_ik(geometry: PlanarGeometry, limits: JointLimits, poses) -> IKSolution:
-    """All four IK branches for poses (..., 4) = (x, y, z, pitch) in the world frame."""
+def solve_ik(geometry: PlanarGeometry, limits: JointLimits, poses,
+             forward_only: bool = False) -> IKSolution:
+    """All four IK branches for poses (..., 4) = (x, y, z, pitch) in the world frame; with
+    `forward_only`, the two that reach forward alone (branches 0 and 1)."""
     poses = finite_array(poses, "poses", last_dim=4)
     batch = poses.shape[:-1]
     flat = poses.reshape(-1, 4)
@@ -70,9 +72,11 @@ def solve_ik(geometry: PlanarGeometry, limits: JointLimits, poses) -> IKSolution
     # Wrist point (joint 4) in the arm's vertical plane, relative to the shoulder; index 0
     # reaches forward (+r), index 1 backward (q1 + pi, the radius negated).
     wrist_z = z - g.shoulder_height - g.tool * sin_p
-    wrist_r = np.empty((2, n))
+    sides = 1 if forward_only else 2
+    wrist_r = np.empty((sides, n))
     np.subtract(radius, g.tool * cos_p, out=wrist_r[0])
-    np.subtract(-radius, g.tool * cos_p, out=wrist_r[1])
+    if not forward_only:
+        np.subtract(-radius, g.tool * cos_p, out=wrist_r[1])
 
     l1, l2 = g.upper, g.forearm
     cos_elbow = (wrist_r**2 + wrist_z**2 - (l1 * l1 + l2 * l2)) / (2 * l1 * l2)
@@ -82,14 +86,16 @@ def solve_ik(geometry: PlanarGeometry, limits: JointLimits, poses) -> IKSolution
     gamma = np.arctan2(l2 * np.sin(elbow), l1 + l2 * cos_elbow)
     direction = np.arctan2(wrist_z, wrist_r)  # shoulder -> wrist
 
-    q = np.empty((n, N_BRANCHES, 4))
+    branches = 2 * sides
+    q = np.empty((n, branches, 4))
     q1_forward = np.arctan2(y, x) - math.pi / 2
     q[:, 0, 0] = q[:, 1, 0] = q1_forward
-    q[:, 2, 0] = q[:, 3, 0] = q1_forward + math.pi
+    if not forward_only:
+        q[:, 2, 0] = q[:, 3, 0] = q1_forward + math.pi
     # Planar angles: upper arm at theta_a = direction +- gamma, forearm bent by theta_b = -+ elbow.
     # Elbow-up rotates the upper arm towards +z from the shoulder-wrist line; for the backward
     # reach that line points towards -r, so the signs flip.
-    for branch, side, up_sign in ((0, 0, 1.0), (1, 0, -1.0), (2, 1, -1.0), (3, 1, 1.0)):
+    for branch, side, up_sign in ((0, 0, 1.0), (1, 0, -1.0), (2, 1, -1.0), (3, 1, 1.0))[:branches]:
         theta_a = direction[side] + up_sign * gamma[side]
         theta_b = -up_sign * elbow[side]
         q[:, branch, 1] = g.beta - theta_a
@@ -97,14 +103,15 @@ def solve_ik(geometry: PlanarGeometry, limits: JointLimits, poses) -> IKSolution
         q[:, branch, 3] = -pitch - q[:, branch, 1] - q[:, branch, 2]
     _wrap(q)
 
-    reachable = np.empty((n, N_BRANCHES), dtype=bool)
+    reachable = np.empty((n, branches), dtype=bool)
     reachable[:, 0] = reachable[:, 1] = reach[0]
-    reachable[:, 2] = reachable[:, 3] = reach[1]
+    if not forward_only:
+        reachable[:, 2] = reachable[:, 3] = reach[1]
     inside = (q >= limits.lower_array) & (q <= limits.upper_array)
     within = reachable & inside.all(axis=-1)
     q[~reachable] = np.nan
     return IKSolution(
-        q=q.reshape(batch + (N_BRANCHES, 4)),
-        reachable=reachable.reshape(batch + (N_BRANCHES,)),
-        within_limits=within.reshape(batch + (N_BRANCHES,)),
+        q=q.reshape(batch + (branches, 4)),
+        reachable=reachable.reshape(batch + (branches,)),
+        within_limits=within.reshape(batch + (branches,)),
     )

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..robot.arm import Arm
-from ..robot.ik import BRANCH_NAMES
 from .estimate import travel_bound
 from .grip import (
     GRIP_STEP,
@@ -32,7 +31,6 @@ PITCH_STEP = 0.05  # rad between the grasp pitches tried
 PITCH_RANGE = (-math.pi / 2 - 0.6, 0.6)  # rad: past facing down (towards the base) to up
 LEG_HEIGHTS = (0.0, 0.015, 0.03)  # m above a stop: the optimiser's vertical legs
 NEAR_MISSES = 4  # nearest misses a finer search is made about
-FIRST_BACKWARD_BRANCH = BRANCH_NAMES.index("backward elbow-up")
 
 
 @dataclass(frozen=True)
@@ -77,9 +75,9 @@ def legs_above(arm: Arm, poses: np.ndarray) -> np.ndarray:
     the planners take it, and the same forward-facing one all the way up (NaN otherwise:
     facing backward, the arm would turn the cube end over end)."""
     raised = np.stack([_raised(poses, h) for h in LEG_HEIGHTS])
-    choice = arm.ik_first_valid(raised)
-    same = np.all(choice.branch == choice.branch[:1], axis=0) & (choice.branch[0] >= 0) & (
-        choice.branch[0] < FIRST_BACKWARD_BRANCH)
+    # a pose whose first valid branch faces backward has no forward one: the forward ones do
+    choice = arm.ik_first_valid(raised, forward_only=True)
+    same = np.all(choice.branch == choice.branch[:1], axis=0) & (choice.branch[0] >= 0)
     return np.where(same[None, :, None], choice.q, np.nan)
 
 

@@ -187,3 +187,14 @@ def test_reachable_means_fk_reproduces_the_pose(arm, x, y, z, pitch):
     solution = arm.ik([x, y, z, pitch])
     for branch in np.flatnonzero(solution.reachable):
         np.testing.assert_allclose(arm.pose(solution.q[branch])[:3], [x, y, z], atol=1e-7)
+
+
+def test_the_forward_branches_alone_are_the_first_two_of_all_four(arm):
+    rng = np.random.default_rng(4)
+    poses = np.column_stack([rng.uniform(-0.3, 0.3, (2000, 3)) + [0, 0, 0.1],
+                             rng.uniform(-2.5, 1.0, 2000)]).reshape(40, 50, 4)
+    every, forward = arm.ik(poses), arm.ik(poses, forward_only=True)
+    assert forward.q.shape == (40, 50, 2, 4)
+    assert np.array_equal(forward.q, every.q[..., :2, :], equal_nan=True)
+    assert np.array_equal(forward.within_limits, every.within_limits[..., :2])
+    assert 0 < forward.within_limits.mean() < 1  # both kinds of pose were drawn
