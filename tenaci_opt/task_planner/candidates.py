@@ -163,8 +163,16 @@ def enumerate_candidates(arm: Arm, transfer: Transfer, table: GripTable | None =
 def around(candidates: list[Candidate]) -> GripTable:
     """Finer grips about the nearest misses (the first `NEAR_MISSES`): their pitch and grip
     point moved by half and two fifths of the table's steps, those that hold."""
-    rows = [(c.pitch_pick + dp, c.grip.along + da, c.grip.up + du)
-            for c in candidates[:NEAR_MISSES]
+    return _around(tuple((c.pitch_pick, c.grip.along, c.grip.up)
+                         for c in candidates[:NEAR_MISSES]))
+
+
+@functools.lru_cache(maxsize=1024)
+def _around(grips: tuple[tuple[float, float, float], ...]) -> GripTable:
+    """`around` the grips (pitch, along, up), kept: like holders give like near misses, from
+    one layout to the next."""
+    rows = [(pitch + dp, along + da, up + du)
+            for pitch, along, up in grips
             for dp in PITCH_STEP * np.array([-0.5, 0.0, 0.5])
             for da in GRIP_STEP * np.array([-0.4, 0.0, 0.4])
             for du in GRIP_STEP * np.array([-0.4, 0.0, 0.4])]
