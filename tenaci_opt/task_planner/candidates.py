@@ -110,7 +110,7 @@ class Pool:
                          self.legs_place[i, 0], float(self.seconds[i]), float(self.cover[i]))
 
 
-@functools.lru_cache(maxsize=256)
+@functools.lru_cache(maxsize=1024)  # 80 kB for the main table; a layout meets about 7
 def _grasps(arm: Arm, centre: tuple[float, ...], table: GripTable
             ) -> tuple[np.ndarray, np.ndarray]:
     """Every grip of `table` on a cube standing at `centre`: tool poses (n, 4) and the legs
