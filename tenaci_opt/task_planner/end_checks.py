@@ -8,6 +8,7 @@ end where those stand alike about the cube (`Screens`).
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -194,18 +195,22 @@ class Screens:
     most: int = 2048
     kept: OrderedDict[tuple, dict[int, tuple[str, int, float, float] | None]] = field(
         default_factory=OrderedDict)
+    # the tasks of one process may plan in threads (a Dask worker's): the keys' order and
+    # eviction change under the lock; a row's miss is the same whoever measures it
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def of(self, checks: EndChecks, table: GripTable, added_pitch: float, rows: np.ndarray,
            legs: np.ndarray) -> list[Miss | None]:
         """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
         key = (checks.world.world.arm, checks.held_shape, table.key, round(added_pitch, 9))
-        kept = self.kept.get(key)
-        if kept is None:
-            kept = self.kept[key] = {}
-            if len(self.kept) > self.most:
-                self.kept.popitem(last=False)
-        else:
-            self.kept.move_to_end(key)
+        with self.lock:
+            kept = self.kept.get(key)
+            if kept is None:
+                kept = self.kept[key] = {}
+                if len(self.kept) > self.most:
+                    self.kept.popitem(last=False)
+            else:
+                self.kept.move_to_end(key)
         names = (*checks.held_names, FLOOR.name)
         fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
         for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):

@@ -1,6 +1,8 @@
 """The prescreen's misses kept for the process: keyed by what they depend on, shared between
 tasks without changing any task's stops, and bounded."""
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 import tenaci_opt.task_planner.checks as checks
@@ -93,3 +95,14 @@ def test_the_store_lets_the_least_recently_used_keys_go(arm):
                  prescreens=store)
     assert len(store.kept) == 3
     assert newest not in store.kept  # the other task's holders and supports took its place
+
+
+def test_tasks_planned_in_threads_on_one_small_store_take_the_stops_they_take_alone(arm):
+    tasks = [load_task(REPO / "tests" / "data" / f"{name}.toml")
+             for name in ("hard-rotate-21-1", "hard-stack-34-48", "hard-rotate-35-19")]
+    alone = [_stops(choose_stops(task, arm, prescreens=Screens())) for task in tasks]
+    store = Screens(most=4)  # keys come and go while the threads use them
+    with ThreadPoolExecutor(3) as pool:
+        together = list(pool.map(
+            lambda task: _stops(choose_stops(task, arm, prescreens=store)), tasks * 2))
+    assert together == alone * 2
