@@ -4,7 +4,8 @@
     pip install -e . && python benchmarks/layouts.py [--count 100] [--seed 21] [--workers 2]
 
 Prints the share that plans verified with no fallback (each failure with its reason), the
-task planner's time per task (median, max, and its share of the whole plan's), and, on the
+task planner's time per task (median, max, and its share of the whole plan's; and again with
+an empty store of prescreens, as a single plan meets it), and, on the
 layouts where the reference program's own stops touch nothing, the plan's motion time with
 the searched stops against the same planner given the reference's stops (the peer run, in
 the same process): on all of them, on those where the reference lets every cube go as the
