@@ -195,6 +195,9 @@ class Screens:
     most: int = 2048
     kept: OrderedDict[tuple, dict[int, tuple[str, int, float, float] | None]] = field(
         default_factory=OrderedDict)
+    # the same as misses, by (key, the held solids' names, where): building them is most of
+    # a kept answer's cost
+    named: OrderedDict[tuple, dict[int, Miss | None]] = field(default_factory=OrderedDict)
     # the tasks of one process may plan in threads (a Dask worker's): the keys' order and
     # eviction change under the lock; a row's miss is the same whoever measures it
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
@@ -203,22 +206,34 @@ class Screens:
            legs: np.ndarray) -> list[Miss | None]:
         """`prescreen` of the candidates of grip `rows` (legs (n, heights, 4))."""
         key = (checks.world.world.arm, checks.held_shape, table.key, round(added_pitch, 9))
-        with self.lock:
-            kept = self.kept.get(key)
-            if kept is None:
-                kept = self.kept[key] = {}
-                if len(self.kept) > self.most:
-                    self.kept.popitem(last=False)
-            else:
-                self.kept.move_to_end(key)
         names = (*checks.held_names, FLOOR.name)
-        fresh = [i for i, row in enumerate(rows) if int(row) not in kept]
-        for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):
-            kept[int(rows[i])] = None if miss is None else (
-                miss.body, names.index(miss.obj), miss.distance, miss.required)
         where = checks.phases[0].where
-        return [None if (found := kept[int(row)]) is None else
-                Miss(found[0], names[found[1]], found[2], found[3], where) for row in rows]
+        with self.lock:
+            kept = self._entry(self.kept, key)
+            named = self._entry(self.named, (key, names, where))
+        wanted = rows.tolist()
+        fresh = [i for i, row in enumerate(wanted) if row not in kept]
+        for i, miss in zip(fresh, prescreen(checks, legs[fresh]), strict=True):
+            kept[wanted[i]] = None if miss is None else (
+                miss.body, names.index(miss.obj), miss.distance, miss.required)
+        for row in wanted:
+            if row not in named:
+                found = kept[row]
+                named[row] = None if found is None else Miss(found[0], names[found[1]],
+                                                             found[2], found[3], where)
+        return [named[row] for row in wanted]
+
+    def _entry(self, store: OrderedDict, key: tuple) -> dict:
+        """The dict kept under `key` in `store` (a new one if none), now the most recently
+        used; the least recently used let go past `most`."""
+        entry = store.get(key)
+        if entry is None:
+            entry = store[key] = {}
+            if len(store) > self.most:
+                store.popitem(last=False)
+        else:
+            store.move_to_end(key)
+        return entry
 
 
 # The prescreen's misses kept for the process: like holders and supports recur from one

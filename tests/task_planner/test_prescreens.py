@@ -95,6 +95,7 @@ def test_the_store_lets_the_least_recently_used_keys_go(arm):
                  prescreens=store)
     assert len(store.kept) == 3
     assert newest not in store.kept  # the other task's holders and supports took its place
+    assert len(store.named) == 3  # the built misses go with their keys
 
 
 def test_tasks_planned_in_threads_on_one_small_store_take_the_stops_they_take_alone(arm):
