@@ -102,8 +102,9 @@ class Grasps:
         """The prescreen's miss of each grasp by grip row (`rows` of `table`, their legs at
         the pick), those not known yet screened now."""
         known = self.screens_of(transfer, table)
-        fresh = [i for i, row in enumerate(rows) if int(row) not in known]
-        known.update({int(rows[i]): miss for i, miss in zip(fresh, self.shapes.of(
+        wanted = rows.tolist()
+        fresh = [i for i, row in enumerate(wanted) if row not in known]
+        known.update({wanted[i]: miss for i, miss in zip(fresh, self.shapes.of(
             self.checks_of(arm, transfer), table, 0.0, rows[fresh], legs[fresh]), strict=True)})
         return known
 
@@ -122,11 +123,12 @@ def check_both(pick: EndChecks, place: Callable[[], EndChecks], legs_pick: np.nd
     grasp is clear) where the grasp is clear. `known` holds the grasp's verdicts by grip row
     (`rows`, one per candidate; -1: not kept), and is filled in."""
     n = legs_pick.shape[0]
-    todo = [k for k in range(n) if rows[k] < 0 or rows[k] not in known]
+    grips = rows.tolist()
+    todo = [k for k in range(n) if grips[k] < 0 or grips[k] not in known]
     found = dict(zip(todo, check(pick, legs_pick[todo]),
                      strict=True))
-    known.update({int(rows[k]): verdict for k, verdict in found.items() if rows[k] >= 0})
-    picks = [found[k] if k in found else known[rows[k]] for k in range(n)]
+    known.update({grips[k]: verdict for k, verdict in found.items() if grips[k] >= 0})
+    picks = [found[k] if k in found else known[grips[k]] for k in range(n)]
     alive = [k for k in range(n) if picks[k].miss is None]
     places = dict(zip(alive, check(place(), legs_place[alive]), strict=True)) if alive else {}
     return [picks[k] if k not in places else Verdict(places[k].miss,
@@ -214,16 +216,17 @@ def any_grasp_clear(arm: Arm, transfer: Transfer, grasps: Grasps) -> bool:
         rows, legs = grasps_for(arm, transfer, table)
         screens = grasps.screened(arm, transfer, table, rows, legs)
         verdicts = grasps.verdicts_of(transfer, table)
-        todo = [i for i, row in enumerate(rows)
-                if screens[int(row)] is None and int(row) not in verdicts]
-        verdicts.update({int(rows[i]): verdict for i, verdict in zip(
+        grips = rows.tolist()
+        todo = [i for i, row in enumerate(grips)
+                if screens[row] is None and row not in verdicts]
+        verdicts.update({grips[i]: verdict for i, verdict in zip(
             todo, check(checks, legs[todo]), strict=True)})
-        for i, row in enumerate(rows):
-            miss = screens[int(row)] or verdicts[int(row)].miss
+        for i, row in enumerate(grips):
+            miss = screens[row] or verdicts[row].miss
             if miss is None:
                 return True
             if miss.shortfall < REFINE:
-                near.append((miss.shortfall, _grip_candidate(table, int(row), legs[i])))
+                near.append((miss.shortfall, _grip_candidate(table, row, legs[i])))
     return False
 
 
@@ -287,12 +290,14 @@ def clear_candidates(arm: Arm, transfer: Transfer,
             return np.array(span, dtype=int), []
         ids = np.array(span, dtype=int)
         known = grasps.screened(arm, transfer, pool.table, pool.rows[ids], pool.legs_pick[ids])
-        misses = {i: miss for i in span if (miss := known[int(pool.rows[i])]) is not None}
+        grips = pool.rows[ids].tolist()
+        misses = {i: miss for i, row in zip(span, grips, strict=True)
+                  if (miss := known[row]) is not None}
         # a grasp already checked in full and failed needs no release screened: its own miss
         # comes from what the grasps learnt
         checked = grasps.verdicts_of(transfer, pool.table)
-        alive = [i for i in span if i not in misses and not (
-            (verdict := checked.get(int(pool.rows[i]))) is not None and verdict.miss is not None)]
+        alive = [i for i, row in zip(span, grips, strict=True) if i not in misses and not (
+            (verdict := checked.get(row)) is not None and verdict.miss is not None)]
         misses.update({i: miss for i, miss in zip(
             alive, grasps.shapes.of(place_checks(), pool.table, pool.turn, pool.rows[alive],
                                     pool.legs_place[alive]), strict=True)
