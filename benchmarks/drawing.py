@@ -1,7 +1,7 @@
 """Drawing accuracy against time on the demo-day pattern (tasks/3-demo-day), as the servo model
 predicts it over its parameter band; and ruckig's compute time per cycle.
 
-    pip install -e . && python benchmarks/drawing.py [--samples 8] [--out FIGURE]
+    pip install -e . && python benchmarks/drawing.py [--samples 24] [--out FIGURE]
 
 - The reference's drawings at 7, 11 and 27 s, streamed as the coursework did (four
   acknowledged writes per set-point at 115200 Bd, then 25 ms; those are the times the arm
@@ -23,13 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm, plan_task, stream_plan
-from tenaci_opt.robot import ServoParams
 from tenaci_opt.servo import coursework_stream
 from tenaci_opt.studies import (
     VISIBLE,
     TrackingBound,
     TrackingBoundError,
     baseline_point,
+    coursework_band,
     coursework_scale,
     drawing_band,
     fastest_within,
@@ -73,11 +73,11 @@ def time_needed(points, bound_mm: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=8, help="parameter sets in the band")
+    parser.add_argument("--samples", type=int, default=24, help="parameter sets in the band")
     parser.add_argument("--out", default="drawing-tradeoff.png", help="the plot (png)")
     args = parser.parse_args()
     arm = Arm.default()
-    reference_band = drawing_band(ServoParams(baud_rate=115_200), args.samples)
+    reference_band = coursework_band(args.samples)
     band = drawing_band(samples=args.samples)
     own = coursework_stream(plan_task(TASK, "baseline", arm, period=0.05).plan).duration
     print(f"{TASK.name}: the reference's own timing takes {own:.1f} s streamed as the "

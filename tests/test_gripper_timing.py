@@ -55,10 +55,10 @@ def test_a_closing_stops_on_the_cube_and_squeezes_it(arm):
     assert response.opening.min() >= faces - tick
     assert abs(response.opening[-1] - faces) <= tick
     # at rest on the faces, the current is the loop's squeeze: the goal is 0.6 mm a finger
-    # past the faces, 0.053 rad of the servo; the P loop's duty for that, at 22.1 per rad/s
-    # of its 4.8 rad/s, is a quarter of the 4.1 N m stall, about 1.0 N m
+    # past the faces, 0.053 rad of the servo; the P loop's duty for that, at 35.4 per rad/s
+    # of its 4.8 rad/s, is 0.39 of the 4.1 N m stall, about 1.6 N m
     assert response.current[-1] == pytest.approx(squeeze_current(move), rel=1e-6)
-    torque = 22.1 * 0.0529 / 4.8 * 4.1
+    torque = 35.4 * 0.0529 / 4.8 * 4.1
     assert squeeze_current(move) == pytest.approx(torque / (4.1 / 2.3) / 0.00269, rel=0.02)
     nothing = simulate_gripper(replace(move, width=None), duration=1.0)
     assert nothing.opening[-1] == pytest.approx(HOLD, abs=tick)

@@ -15,7 +15,7 @@ offsets = [0.0, 0.0, 0.0, 0.0]        # rad, calibration of this robot
 [gripper]
 id = 15
 [servo_model]                # the servo model's parameters (`tenaci_opt.robot.servo_params`)
-position_gain = 22.1         # 1/s, and velocity_time_constant, max_velocity, ...
+position_gain = 35.4         # 1/s, and velocity_time_constant, max_velocity, ...
 backlash = [0.0044, 0.0044, 0.0044, 0.0044]   # rad: one number, or one per joint
 ```
 """

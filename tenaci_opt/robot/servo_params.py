@@ -3,8 +3,9 @@ real XM430-W350 on this arm may lie in (`RANGES`, what the band samples).
 
 The model (docs/servo-model.md derives it):
 - the time-based profile of the goals the servo is sent (`profile`);
-- a P-only position loop (ROBOTIS default gains P = 800, I = D = 0, no feed-forward) whose
-  output is a PWM duty, on a position read by a 4096-tick encoder;
+- a P-only position loop (I = D = 0, no feed-forward; P = 1280, which the executor writes in
+  place of the factory's 800) whose output is a PWM duty, on a position read by a 4096-tick
+  encoder;
 - a DC motor behind a 353:1 gearbox: its speed falls linearly from the no-load speed at no
   torque to zero at the stall torque, both in proportion to the supply voltage, and follows
   its command with a time constant, within a torque-limited acceleration;
@@ -36,9 +37,14 @@ PWM_FULL_SCALE = 885  # Goal PWM's default limit: 100 % duty
 P_GAIN_UNIT = 128  # Position P Gain is in 1/128 PWM per tick of error (e-Manual: KPP / 128)
 TICKS_PER_TURN = 4096
 TICK = 2 * math.pi / TICKS_PER_TURN  # rad
+FACTORY_P_GAIN = 800  # the XM430's Position P Gain as shipped, which the coursework's lab kept
+# What the executor writes to every servo: KPP = 10, the stiffest whole KPP at which the band's
+# least damped unit (its fastest motor, its slowest time constant) keeps a damping ratio of
+# 0.4 (docs/servo-model.md)
+JOINT_P_GAIN = 1280
 
 
-def loop_gain(p_gain: float = 800.0, no_load_speed: float = 4.8) -> float:
+def loop_gain(p_gain: float = JOINT_P_GAIN, no_load_speed: float = 4.8) -> float:
     """The position loop's velocity gain (1/s) of Position P Gain `p_gain`: a tick of error
     gives p_gain / 128 PWM units of 885, and the motor runs that share of its no-load speed."""
     return no_load_speed * (p_gain / P_GAIN_UNIT) / PWM_FULL_SCALE / TICK
@@ -50,8 +56,8 @@ PER_JOINT = ("position_gain", "velocity_time_constant", "max_velocity", "max_acc
 
 @dataclass(frozen=True)
 class ServoParams:
-    # 1/s. The loop's velocity gain: P = 800 at 4.8 rad/s no-load (`loop_gain`), 22 1/s;
-    # 18.3-23.9 from the no-load speeds' and supplies' ranges.
+    # 1/s. The loop's velocity gain: P = 1280 at 4.8 rad/s no-load (`loop_gain`), 35.4 1/s;
+    # 29.3-38.3 from the no-load speeds' and supplies' ranges.
     position_gain: float | tuple[float, ...] = round(loop_gain(), 2)
     # s. Motor and gearbox velocity response; a few tens of ms for a loaded joint (assumed:
     # 0.01-0.04).

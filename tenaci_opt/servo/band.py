@@ -14,9 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import InvalidInputError
-from ..robot.servo_params import PER_JOINT, RATED_VOLTAGE, ServoParams, loop_gain
-
-P_GAIN = 800  # the ROBOTIS default Position P Gain, which the lab kept
+from ..robot.servo_params import JOINT_P_GAIN, PER_JOINT, RATED_VOLTAGE, ServoParams, loop_gain
 
 # (low, high) of each parameter that the band varies
 RANGES: dict[str, tuple[float, float]] = {
@@ -54,11 +52,12 @@ class Band:
 
 
 def band_params(base: ServoParams | None = None, samples: int = DEFAULT_SAMPLES,
-                seed: int = DEFAULT_SEED, joints: int = 4) -> list[ServoParams]:
+                seed: int = DEFAULT_SEED, joints: int = 4, p_gain: float = JOINT_P_GAIN
+                ) -> list[ServoParams]:
     """`samples` parameter sets, each parameter drawn uniformly from its range (per joint for
-    the per-joint ones) by a seeded generator, the loop gain derived from the drawn speed and
-    supply; the rest as in `base`. The first set is `base` itself, so the band always holds
-    the nominal model."""
+    the per-joint ones) by a seeded generator, the loop gain derived from Position P Gain
+    `p_gain` (default: the executor's) and the drawn speed and supply; the rest as in `base`.
+    The first set is `base` itself, so the band always holds the nominal model."""
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 1000:
         raise InvalidInputError(f"band samples = {samples!r}: allowed 1 to 1000")
     base = base or ServoParams()
@@ -70,9 +69,9 @@ def band_params(base: ServoParams | None = None, samples: int = DEFAULT_SAMPLES,
             drawn = rng.uniform(low, high, joints if name in PER_JOINT else None)
             values[name] = tuple(float(v) for v in drawn) if name in PER_JOINT \
                 else float(drawn)
-        # the loop's gain follows from P = 800, this unit's no-load speed and the supply
+        # the loop's gain follows from the P gain, this unit's no-load speed and the supply
         share = values["supply_voltage"] / RATED_VOLTAGE
-        values["position_gain"] = tuple(loop_gain(P_GAIN, v * share)
+        values["position_gain"] = tuple(loop_gain(p_gain, v * share)
                                         for v in values["max_velocity"])
         out.append(replace(base, **values))
     return out

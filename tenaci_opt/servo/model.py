@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import InvalidInputError
 from ..core.validation import finite_array, require_increasing
-from ..robot.servo_params import TICK, ServoParams
+from ..robot.servo_params import JOINT_P_GAIN, TICK, ServoParams
 from .profile import Profile, ProfileRegisters
 
 # N m: a joint loaded less than this floats inside its gears' play (the gearbox's friction,
@@ -107,6 +107,12 @@ class ServoDynamics:
         # rad each joint cannot pass going up: what the gripper closes on (inf: nothing)
         self.stop_above = np.full(n, np.inf)
         self._drive = np.zeros(n)
+
+    def set_p_gain(self, p_gain: float):
+        """Run the loop at Position P Gain `p_gain`: the parameters' gain is the one at the P
+        gain the executor writes, and the loop's gain is in proportion to P."""
+        self._gain = self.params.joint_values("position_gain", self.x.size) * (
+            p_gain / JOINT_P_GAIN)
 
     def retarget(self, t: float, goal, registers: ProfileRegisters, joints=None):
         self.profile = self.profile.retarget(t, np.asarray(goal, float), registers, joints)

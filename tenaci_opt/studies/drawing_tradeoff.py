@@ -30,7 +30,7 @@ from ..planners.optimised.solve import USUAL_TOLERANCE_XY, OptimiserSettings
 from ..plans.plan import Plan
 from ..program.params import BaselineParams
 from ..robot.arm import Arm
-from ..robot.servo_params import ServoParams
+from ..robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, ServoParams, loop_gain
 from ..servo.band import band_params
 from ..servo.compensation import eased_in, modelled_loads
 from ..servo.coursework_stream import COURSEWORK_BAUD, coursework_stream
@@ -62,9 +62,21 @@ def drawing_params(base: ServoParams | None = None) -> ServoParams:
 
 
 def drawing_band(base: ServoParams | None = None, samples: int = 8,
-                 seed: int = 0) -> list[ServoParams]:
-    """The band's parameter sets for a drawing (the first is the nominal one)."""
-    return band_params(drawing_params(base), samples, seed)
+                 seed: int = 0, p_gain: float = JOINT_P_GAIN) -> list[ServoParams]:
+    """The band's parameter sets for a drawing (the first is the nominal one), on servos at
+    Position P Gain `p_gain` (default: what the executor writes)."""
+    return band_params(drawing_params(base), samples, seed, p_gain=p_gain)
+
+
+def coursework_params() -> ServoParams:
+    """The nominal model of the coursework's arm: its bus, and the factory's P gain."""
+    return drawing_params(ServoParams(baud_rate=REFERENCE_BAUD,
+                                      position_gain=round(loop_gain(FACTORY_P_GAIN), 2)))
+
+
+def coursework_band(samples: int = 8, seed: int = 0) -> list[ServoParams]:
+    """The band of the coursework's arm, which the reference's drawings ran on."""
+    return drawing_band(coursework_params(), samples, seed, FACTORY_P_GAIN)
 
 
 class TrackingBoundError(InvalidInputError):
@@ -174,7 +186,7 @@ def baseline_point(task: str | Path, arm: Arm, period: float, scale: float,
                    band: list[ServoParams] | None = None) -> TradeoffPoint:
     """The baseline with its trajectory times x `scale`, sampled every `period`, streamed as
     the coursework did (`coursework_scale` finds the scale for a time on the arm)."""
-    band = band or [drawing_params(ServoParams(baud_rate=REFERENCE_BAUD))]
+    band = band or [coursework_params()]
     band = [replace(p, baud_rate=REFERENCE_BAUD) for p in band]
     plan, stream = _baseline_streamed(task, arm, period, scale)
     whole, _ = simulated_drawing(arm, plan, stream.command, stream.stream_time, band, False)

@@ -17,11 +17,13 @@ from dynamixel_sdk import (
 
 from tenaci_opt.core.errors import InvalidInputError
 from tenaci_opt.hardware import control_table as table
+from tenaci_opt.hardware.emulator.emulated_servo import EmulatedServo
 from tenaci_opt.hardware.emulator.emulator import SYNC_WRITE, BusEmulator
 from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess, EmulatorProcessError
 from tenaci_opt.hardware.emulator.faults import Fault
 from tenaci_opt.hardware.execute.servo_bus import ServoBus
 from tenaci_opt.hardware.packets import status_packet
+from tenaci_opt.robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, TICK, loop_gain
 
 
 def _served(emulator):
@@ -295,3 +297,22 @@ def test_the_hardware_error_is_read_with_retries(failures, stale, named):
     with pytest.raises(HardwareError, match=rf"servo 12 \(joint 2\) reports a hardware error: "
                                             rf".*{named}"):
         bus.raise_hardware_error(12)
+
+
+
+def test_the_loop_runs_at_the_p_gain_the_servo_holds():
+    """Two servos on one profile, one at the factory's P gain and one at the executor's,
+    trail it by each loop's lag, speed / gain: the emulated loop takes its gain from its
+    control table."""
+    servos = [EmulatedServo(1, 0.0), EmulatedServo(2, 0.0)]
+    assert servos[0].value("position_p_gain") == FACTORY_P_GAIN  # as powered on
+    assert servos[1].write(0.0, 84, JOINT_P_GAIN.to_bytes(2, "little")) == 0
+    for servo in servos:
+        for address, size, value in ((10, 1, 4), (112, 4, 600), (108, 4, 100), (64, 1, 1),
+                                     (116, 4, 2048 + 600)):
+            assert servo.write(0.0, address, value.to_bytes(size, "little")) == 0
+        servo.refresh(0.3)  # mid-profile, at its top speed
+    for servo, p_gain in zip(servos, (FACTORY_P_GAIN, JOINT_P_GAIN), strict=True):
+        speed = servo.value("present_velocity") * table.RAD_S_PER_VELOCITY_UNIT
+        lag = (servo.value("position_trajectory") - servo.value("present_position")) * TICK
+        assert lag == pytest.approx(speed / loop_gain(p_gain), rel=0.1)

@@ -22,7 +22,7 @@ from tenaci_opt.hardware.execute.run_log import load_run_log
 from tenaci_opt.plans.plan import Verification
 from tenaci_opt.plans.plan_file import save_plan
 from tenaci_opt.robot.limits import JointLimits
-from tenaci_opt.robot.servo_params import TICK
+from tenaci_opt.robot.servo_params import JOINT_P_GAIN, TICK
 from tenaci_opt.servo import ServoParams
 from tenaci_opt.servo.compensation import sag
 from tenaci_opt.servo.loads import joint_loads
@@ -30,7 +30,7 @@ from tenaci_opt.servo.loads import joint_loads
 from ..conftest import REPO
 
 TASK_2A = REPO / "tasks" / "2a-demo-day.toml"
-PARAMS = ServoParams(position_gain=40.0)  # the emulated servos: not the executor's default
+PARAMS = ServoParams(position_gain=26.0)  # the emulated servos: not the executor's default
 # the whole run's emulated servos differ from PARAMS too, as a real arm from its model
 EMULATED_STALL, EMULATED_BACKLASH = 3.3, 0.007
 
@@ -102,7 +102,7 @@ def whole_run(arm, plan, tmp_path_factory):
     save_plan(plan, folder / "plan.json")
     robot = folder / "robot.toml"
     robot.write_text((REPO / "robots" / "lab-default.toml").read_text()
-                     .replace("position_gain = 22.1", f"position_gain = {PARAMS.position_gain}")
+                     .replace("position_gain = 35.4", f"position_gain = {PARAMS.position_gain}")
                      .replace("stall_torque = 4.1", f"stall_torque = {EMULATED_STALL}")
                      .replace("backlash = 0.0044", f"backlash = {EMULATED_BACKLASH}"))
     emulate = subprocess.Popen([sys.executable, "-m", "tenaci_opt.cli", "emulate", "--at",
@@ -124,11 +124,15 @@ def whole_run(arm, plan, tmp_path_factory):
                       and (start := goal_at.get(int.from_bytes(raw[8:10], "little")))
                       and len(raw) >= start + 4 + 2]  # and the CRC after it
     goal_writes = sum(raw[7] == SYNC_WRITE for raw in packets)
-    return summary, gripper_writes, goal_writes
+    first_goals = next(k for k, raw in enumerate(packets) if raw[7] == SYNC_WRITE)
+    # each servo's Position P Gain (84) as written before the first goals
+    p_gains = {raw[4]: int.from_bytes(raw[10:12], "little") for raw in packets[:first_goals]
+               if raw[7] == WRITE and int.from_bytes(raw[8:10], "little") == 84}
+    return summary, gripper_writes, goal_writes, p_gains
 
 
 def test_a_whole_task_plan_executes(whole_run, plan, arm):
-    summary, _, _ = whole_run
+    summary, _, _, _ = whole_run
     assert summary.completed and summary.fault is None
     final = [r for r in log_records(summary.log_path) if r.get("event") == "final"][0]
     np.testing.assert_allclose(final["present"], plan.stages[-1].q[-1], atol=0.01)
@@ -140,7 +144,7 @@ def test_a_whole_task_plan_executes(whole_run, plan, arm):
 
 
 def test_the_gripper_commands_come_in_order(whole_run, plan, arm):
-    summary, gripper_writes, _ = whole_run
+    summary, gripper_writes, _, _ = whole_run
     openings = [plan.waypoints[0].gripper]
     for stage in plan.stages:
         if abs(stage.gripper - openings[-1]) > 1e-9:
@@ -151,8 +155,13 @@ def test_the_gripper_commands_come_in_order(whole_run, plan, arm):
     assert len(gripper_writes) - len(commands) <= summary.retries
 
 
+def test_every_servo_runs_at_the_p_gain_the_servo_model_assumes(whole_run, arm):
+    *_, p_gains = whole_run
+    assert p_gains == {i: JOINT_P_GAIN for i in (*arm.servos.joint_ids, arm.gripper.servo_id)}
+
+
 def test_the_log_holds_every_cycle(whole_run):
-    summary, _, goal_writes = whole_run
+    summary, _, goal_writes, _ = whole_run
     records = log_records(summary.log_path)
     cycles = [r for r in records if r["type"] == "cycle"]
     assert records[0]["type"] == "header" and records[-1]["type"] == "summary"
@@ -169,7 +178,7 @@ def test_calibration_recovers_the_emulated_servos(whole_run, arm):
 
     summary, *_ = whole_run
     log = load_run_log(summary.log_path).servo_log()
-    fit = fit_servo_model(log, ServoParams(), arm)  # from the defaults: 22.1, 4.1 N m, 0.0044
+    fit = fit_servo_model(log, ServoParams(), arm)  # from the defaults: 35.4, 4.1 N m, 0.0044
     assert fit.rms_rad < fit.rms_rad_before
     np.testing.assert_allclose(fit.params.joint_values("position_gain", 4),
                                PARAMS.position_gain, rtol=0.15)

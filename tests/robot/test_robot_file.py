@@ -84,7 +84,7 @@ def test_the_servo_model_is_configured_in_the_robot_file(tmp_path):
     from tenaci_opt.servo import ServoParams
 
     shipped = load_servo_model(REPO / "robots" / "lab-default.toml")
-    assert shipped.baud_rate == 115_200 and shipped.position_gain == 22.1  # P = 800
+    assert shipped.baud_rate == 115_200 and shipped.position_gain == 35.4  # P = 1280
     assert shipped.stall_torque == 4.1 and shipped.backlash == 0.0044
     path = tmp_path / "robot.toml"
     path.write_text("[servo_model]\nposition_gain = 40.0\n")

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from tenaci_opt.core.errors import InvalidInputError
+from tenaci_opt.robot.servo_params import TICK
 from tenaci_opt.servo import CommandStream, Profile, ProfileRegisters, ServoParams, simulate
 from tenaci_opt.servo.calibrate import ServoLog, fit_servo_model
 
@@ -87,7 +88,8 @@ def test_the_motor_saturates_at_its_speed_and_torque():
     assert np.abs(response.v).max() <= params.max_velocity + 1e-9
     acceleration = np.diff(response.v[:, 0]) / params.step
     assert np.abs(acceleration).max() <= params.max_acceleration * (1 + 1e-9)
-    assert abs(response.q[-1, 0] - 2.0) < 1e-3
+    # it rests where the encoder reads the goal's own tick
+    assert round(response.q[-1, 0] / TICK) == round(2.0 / TICK)
 
 
 def test_bus_delay_counts_the_bytes_at_the_baud_rate():

@@ -10,7 +10,7 @@ import pytest
 from tenaci_opt.core.errors import InvalidInputError, RobotFileError
 from tenaci_opt.robot.collision_bodies import body_frames
 from tenaci_opt.robot.robot_file import load_servo_model
-from tenaci_opt.robot.servo_params import TICK, loop_gain
+from tenaci_opt.robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, TICK, loop_gain
 from tenaci_opt.servo import CommandStream, ProfileRegisters, ServoParams, simulate
 from tenaci_opt.servo.band import RANGES, band_params
 from tenaci_opt.servo.calibrate import fit_servo_model
@@ -26,6 +26,7 @@ from tenaci_opt.servo.loads import (
 )
 from tenaci_opt.servo.streaming import StreamSettings, stream_plan
 from tenaci_opt.servo.tracking import pen_tip_in_link5
+from tenaci_opt.studies import coursework_band
 
 from ..conftest import REPO
 from .test_servo import excited_log
@@ -42,14 +43,20 @@ def held(goal, params, load=None, settle=2.0):
 
 
 def test_a_load_deflects_a_joint_by_torque_over_the_loops_stiffness():
-    params = ServoParams(quantise=0, backlash=0.0)
     load = [0.0, 0.4, -0.3, 0.1]
-    response = held([0.0, 0.5, -0.5, 0.2], params, load)
-    sag = response.q[-1] - [0.0, 0.5, -0.5, 0.2]
-    # the P loop's duty per rad of error, times the stall torque (docs/servo-model.md)
-    stiffness = loop_gain() / 4.8 * 4.1
-    np.testing.assert_allclose(sag, np.array(load) / stiffness, rtol=0.01, atol=1e-9)
-    assert abs(sag[1]) / TICK > 10  # gravity's share on joint 2: over ten ticks
+    sags = {}
+    for p_gain in (FACTORY_P_GAIN, JOINT_P_GAIN):
+        params = ServoParams(position_gain=loop_gain(p_gain), quantise=0, backlash=0.0)
+        response = held([0.0, 0.5, -0.5, 0.2], params, load)
+        sags[p_gain] = response.q[-1] - [0.0, 0.5, -0.5, 0.2]
+        # the P loop's duty per rad of error, times the stall torque (docs/servo-model.md)
+        stiffness = loop_gain(p_gain) / 4.8 * 4.1
+        np.testing.assert_allclose(sags[p_gain], np.array(load) / stiffness, rtol=0.01,
+                                   atol=1e-9)
+    # gravity's share on joint 2: over ten ticks at the factory's gain, 800/1280 of it at ours
+    assert abs(sags[FACTORY_P_GAIN][1]) / TICK > 10
+    np.testing.assert_allclose(sags[JOINT_P_GAIN], sags[FACTORY_P_GAIN] * 800 / 1280,
+                               rtol=0.01, atol=1e-9)
 
 
 def test_the_supply_and_the_load_slow_the_motor_on_its_torque_speed_line():
@@ -194,14 +201,31 @@ def test_the_band_is_seeded_holds_the_nominal_set_and_stays_in_its_ranges():
             assert np.all((values >= low) & (values <= high)), name
         share = params.supply_voltage / 12
         np.testing.assert_allclose(params.position_gain,
-                                   [loop_gain(800, v * share) for v in params.max_velocity])
+                                   [loop_gain(JOINT_P_GAIN, v * share)
+                                    for v in params.max_velocity])
+    factory = band_params(ServoParams(pen_drag=0.2), samples=6, seed=3, p_gain=FACTORY_P_GAIN)
+    for ours, theirs in zip(band[1:], factory[1:], strict=True):
+        np.testing.assert_allclose(np.array(theirs.position_gain) * 1280 / 800,
+                                   ours.position_gain)
     with pytest.raises(InvalidInputError, match="band samples"):
         band_params(samples=0)
 
 
+def test_the_coursework_drawings_run_on_the_factory_gain():
+    """The lab kept the factory's P gain, so the reference's drawings are judged on it."""
+    band = coursework_band(samples=3)
+    assert band[0].position_gain == pytest.approx(loop_gain(FACTORY_P_GAIN), abs=0.01)
+    assert all(p.baud_rate == 115_200 for p in band)
+    for params in band[1:]:
+        share = params.supply_voltage / 12
+        np.testing.assert_allclose(params.position_gain,
+                                   [loop_gain(FACTORY_P_GAIN, v * share)
+                                    for v in params.max_velocity])
+
+
 def test_compensation_lands_a_loaded_joint_on_its_goal():
     params = ServoParams(quantise=0)
-    load = np.array([0.0, 0.45, 0.3, 0.05])
+    load = np.array([0.0, 0.55, 0.3, 0.05])
     goal = np.array([[0.0, 0.5, -0.5, 0.2]])
     stream = CommandStream(np.array([0.0]), goal, ProfileRegisters(30, 10))
     loads = LoadTimeline(np.array([0.0, 10.0]), np.array([load, load]))

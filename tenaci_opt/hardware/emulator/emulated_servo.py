@@ -2,8 +2,9 @@
 
 Goal Position writes re-plan the servo model's profile (`servo.ServoDynamics`) with the
 registers the servo holds: the time-based profile when Drive Mode bit 2 is set, otherwise the
-velocity-based one, emulated as the trapezoid of its velocity and acceleration. The present
-values (position, velocity, Moving) are the model's, refreshed before every read.
+velocity-based one, emulated as the trapezoid of its velocity and acceleration. The loop runs
+at the Position P Gain the servo holds: the factory's until the executor writes its own. The
+present values (position, velocity, Moving) are the model's, refreshed before every read.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ RAD_PER_TICK = 2 * math.pi / TICKS_PER_TURN
 RAD_S2_PER_ACCELERATION_UNIT = 214.577 * 2 * math.pi / 3600  # 214.577 rev/min^2
 _EEPROM_END = 64  # addresses below Torque Enable are EEPROM
 CURRENT_LIMIT = 1193  # Present Current's range: the XM430-W350's Current Limit default
+P_GAIN_ADDRESS = table.item("position_p_gain").address
 
 
 def _velocity_based(distance: float, velocity_units: int, acceleration_units: int
@@ -49,6 +51,7 @@ class EmulatedServo:
         self.dynamics = ServoDynamics(t0, [self._angle(position_tick)],
                                       ProfileRegisters(0, 0), params)
         self.dynamics.hold(0)  # torque is off at power-on
+        self.dynamics.set_p_gain(self.value("position_p_gain"))
         self.stalled = False
         self._store(table.item("goal_position"), position_tick)
         self.refresh(t0)
@@ -148,6 +151,8 @@ class EmulatedServo:
             self._store(table.item("profile_velocity"), 0)
         if address <= 64 < address + len(data):
             self._torque(t, data[64 - address] == 1)
+        if address < P_GAIN_ADDRESS + 2 and P_GAIN_ADDRESS < address + len(data):
+            self.dynamics.set_p_gain(self.value("position_p_gain"))
         if address < 120 and address + len(data) > 116 and self._follows_goals():
             goal = self._angle(self.value("goal_position"))
             self.dynamics.retarget(t, [goal], self._registers(goal))
@@ -178,5 +183,6 @@ class EmulatedServo:
                 self._store(entry, entry.default)
         self.stalled = False
         self._store(table.item("goal_position"), present)
+        self.dynamics.set_p_gain(self.value("position_p_gain"))
         self.dynamics.hold(0)
         self.refresh(t)

@@ -1,10 +1,12 @@
 """Before anything moves: the servos checked (present, the right model, no hardware error
-standing) and configured (time-based profile, position modes, profile registers, torque on)."""
+standing) and configured (time-based profile, position modes, the loop's P gain, profile
+registers, torque on)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from ...robot.servo_params import JOINT_P_GAIN
 from ...servo import ProfileRegisters
 from .. import control_table as table
 from .errors import ArmRefused, HardwareError
@@ -41,7 +43,8 @@ def configure_servos(bus: ServoBus, joint_ids: Sequence[int], gripper_id: int,
                      registers: ProfileRegisters, gripper_registers: ProfileRegisters,
                      event: Callable[[str, str], None]):
     """Drive Mode, Operating Mode and Return Delay Time written with torque off only where
-    they differ (torque off lets the arm sag), then the profile registers, torque on."""
+    they differ (torque off lets the arm sag), then the P gain the servo model assumes
+    (`JOINT_P_GAIN`, stiffer than the factory's), the profile registers, torque on."""
     for servo_id in (*joint_ids, gripper_id):
         drive = bus.read(servo_id, "drive_mode")
         wanted = {"drive_mode": (drive & 0x01) | table.TIME_BASED_PROFILE,  # keep bit 0
@@ -58,6 +61,7 @@ def configure_servos(bus: ServoBus, joint_ids: Sequence[int], gripper_id: int,
                 bus.write(servo_id, "torque_enable", 0)
             for name, value in differing.items():
                 bus.write(servo_id, name, value)
+        bus.write(servo_id, "position_p_gain", JOINT_P_GAIN)
         own = gripper_registers if servo_id == gripper_id else registers
         bus.write(servo_id, "profile_acceleration", own.acceleration_ms)
         bus.write(servo_id, "profile_velocity", own.span_ms)
