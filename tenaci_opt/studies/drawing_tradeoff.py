@@ -249,12 +249,13 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
                    compensate: bool = False) -> TradeoffPoint:
     """The fastest optimised drawing whose simulated pen tip keeps `bound` in every parameter
     set of the band that these rounds find. The strokes are planned within a third of the
-    bound's max (0.1 to 0.5 mm; below 0.1 mm the NLP keeps its usual 0.5 mm). Each stroke
-    (from corner to corner: the pen rests at each) gets its own pace: one the band draws
-    within the bound at full pace keeps it; for the others, round by round, all in one plan,
-    each pace is halved in log scale between the slowest that kept the bound on that stroke
-    and the fastest that did not. Every stroke within the bound puts the whole drawing within
-    it, but for the pen's landings and lifts."""
+    bound's max (0.1 to 0.5 mm; below 0.1 mm the NLP keeps its usual 0.5 mm). First one pace
+    for the whole drawing, halved in log scale between the slowest that kept the bound and
+    the fastest that did not. Then each stroke (from corner to corner: the pen rests at each)
+    gets its own pace: one the band draws within the bound at full pace keeps it; for the
+    others, round by round, all in one plan, each pace is halved the same way, from the whole
+    drawing's pace up. Every stroke within the bound puts the whole drawing within it, but
+    for the pen's landings and lifts."""
     usual = USUAL_TOLERANCE_XY * 1000
     corridor = bound.max_mm / 3
     corridor = usual if corridor < MIN_CORRIDOR_MM else min(corridor, usual)
@@ -273,8 +274,16 @@ def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,
             f"{SLOWEST_PACE} the worst draws with rms {best.worst('shape_rms_mm'):.3f} mm, "
             f"max {best.worst('shape_max_mm'):.3f} mm (strokes planned within "
             f"{corridor:.2f} mm); ask for at least that")
+    kept, missed = SLOWEST_PACE, 1.0
+    for _ in range(rounds):
+        pace = float(np.sqrt(kept * missed))
+        uniform, _ = solve(pace, None)
+        if bound.holds(uniform.band):
+            kept, best = pace, uniform
+        else:
+            missed = pace
     drawn = {name: a for name, a in strokes.items() if all(x.samples for x in a)}
-    keeps = {name: 1.0 if bound.holds(a) else SLOWEST_PACE for name, a in drawn.items()}
+    keeps = {name: 1.0 if bound.holds(a) else kept for name, a in drawn.items()}
     misses = dict.fromkeys(keeps, 1.0)
     for _ in range(rounds):
         paces = {name: float(np.sqrt(keeps[name] * misses[name])) if keeps[name] < 1 else 1.0
