@@ -24,7 +24,7 @@ from scipy.optimize import least_squares
 from ..core.errors import InvalidInputError
 from ..core.validation import finite_array, require_increasing
 from ..robot.arm import Arm
-from ..robot.servo_params import ServoParams
+from ..robot.servo_params import JOINT_P_GAIN, ServoParams
 from .loads import LoadTimeline, joint_loads
 from .model import CommandStream, simulate
 
@@ -34,6 +34,7 @@ UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets t
 # rad a joint's goals must span for its own gain and time constant to show in its readings;
 # a joint that stood keeps its starting values
 MOVED = 0.05
+P_GAIN_MAX = 16383  # Position P Gain's range (e-Manual)
 _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3),
            "latency": (0.0, 0.05), "backlash": (0.0, 0.03), "stall_torque": (0.5, 20.0)}
 
@@ -41,13 +42,19 @@ _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3)
 @dataclass(frozen=True)
 class ServoLog:
     """What the executor wrote and read: the command stream, and present positions
-    `measured` (m, joints) read at times `measured_t` (m,)."""
+    `measured` (m, joints) read at times `measured_t` (m,), on servos at Position P Gain
+    `p_gain`."""
 
     command: CommandStream
     measured_t: np.ndarray
     measured: np.ndarray
+    p_gain: float = JOINT_P_GAIN
 
     def __post_init__(self):
+        if isinstance(self.p_gain, bool) or not (isinstance(self.p_gain, (int, float))
+                                                 and 0 < self.p_gain <= P_GAIN_MAX):
+            raise InvalidInputError(f"servo log: p_gain = {self.p_gain!r}: Position P Gain "
+                                    f"is 1 to {P_GAIN_MAX}")
         t = finite_array(self.measured_t, "servo log: measured times")
         q = finite_array(self.measured, "servo log: measured positions")
         joints = self.command.goals.shape[1]
@@ -115,13 +122,23 @@ def _residuals(log: ServoLog, params: ServoParams, loads: LoadTimeline | None) -
     return (response.at(log.measured_t) - log.measured).ravel()
 
 
+def _at_p_gain(params: ServoParams, share: float) -> ServoParams:
+    """`params` with the loop's gains times `share`: the loop's gain is in proportion to P."""
+    if share == 1.0:
+        return params
+    return replace(params, position_gain=tuple(
+        float(g) * share for g in params.joint_values("position_gain", 4)))
+
+
 def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
                     arm: Arm | None = None) -> CalibrationFit:
     """The parameters in `FITTED` (`PER_JOINT_FITTED` per joint, on the joints that moved)
     that best explain the log, the rest kept from `start`. Given the arm, gravity loads the
     joints at the poses read, and the stall torque, which sets how far they sag, is fitted as
-    well."""
-    start = start or ServoParams()
+    well. `start` and the fit's loop gains are those at the executor's P gain; a log whose
+    servos ran at another is fitted at its own, and its gains converted."""
+    share = log.p_gain / JOINT_P_GAIN
+    start = _at_p_gain(start or ServoParams(), share)
     joints = log.measured.shape[1]
     names = FITTED + (UNDER_GRAVITY if arm is not None else ())
     loads = None if arm is None else LoadTimeline(
@@ -142,7 +159,7 @@ def fit_servo_model(log: ServoLog, start: ServoParams | None = None,
                            x_scale=np.maximum(np.abs(x0), 1e-3), diff_step=1e-3, max_nfev=60,
                            jac_sparsity=_sparsity(unknowns, log.measured_t.size, joints))
     per_joint = np.sqrt(np.mean(result.fun.reshape(-1, joints) ** 2, axis=0))
-    return CalibrationFit(_params_of(start, unknowns, result.x, joints),
+    return CalibrationFit(_at_p_gain(_params_of(start, unknowns, result.x, joints), 1 / share),
                           float(np.sqrt(np.mean(result.fun**2))),
                           float(np.sqrt(np.mean(before**2))), int(result.nfev), names,
                           tuple(float(v) for v in per_joint),

@@ -18,11 +18,11 @@ from tenaci_opt.hardware.emulator.emulator_process import EmulatorProcess
 from tenaci_opt.hardware.emulator.faults import Fault
 from tenaci_opt.hardware.execute.errors import ArmRefused, ExecutionFault, PlanRefused
 from tenaci_opt.hardware.execute.executor import Executor, ExecutorSettings
-from tenaci_opt.hardware.execute.run_log import load_run_log
+from tenaci_opt.hardware.execute.run_log import RunLogError, load_run_log
 from tenaci_opt.plans.plan import Verification
 from tenaci_opt.plans.plan_file import save_plan
 from tenaci_opt.robot.limits import JointLimits
-from tenaci_opt.robot.servo_params import JOINT_P_GAIN, TICK
+from tenaci_opt.robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, TICK
 from tenaci_opt.servo import ServoParams
 from tenaci_opt.servo.compensation import sag
 from tenaci_opt.servo.loads import joint_loads
@@ -158,6 +158,20 @@ def test_the_gripper_commands_come_in_order(whole_run, plan, arm):
 def test_every_servo_runs_at_the_p_gain_the_servo_model_assumes(whole_run, arm):
     *_, p_gains = whole_run
     assert p_gains == {i: JOINT_P_GAIN for i in (*arm.servos.joint_ids, arm.gripper.servo_id)}
+
+
+def test_the_log_says_the_p_gain_its_servos_ran_at(whole_run, tmp_path):
+    summary, *_ = whole_run
+    assert load_run_log(summary.log_path).servo_log().p_gain == JOINT_P_GAIN
+    header, *rest = summary.log_path.read_text().splitlines()
+    fields = json.loads(header)
+    del fields["p_gain"]  # as a log from before the executor wrote it
+    old = tmp_path / "old.log"
+    old.write_text("\n".join([json.dumps(fields), *rest]))
+    assert load_run_log(old).servo_log().p_gain == FACTORY_P_GAIN
+    old.write_text("\n".join([json.dumps({**fields, "p_gain": -5}), *rest]))
+    with pytest.raises(RunLogError, match="header.p_gain"):
+        load_run_log(old).servo_log()
 
 
 def test_the_log_holds_every_cycle(whole_run):

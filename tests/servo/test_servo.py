@@ -1,10 +1,12 @@
 """The servo model: the e-Manual's time-based profile, the loop and motor, and calibration."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from tenaci_opt.core.errors import InvalidInputError
-from tenaci_opt.robot.servo_params import TICK
+from tenaci_opt.robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, TICK
 from tenaci_opt.servo import CommandStream, Profile, ProfileRegisters, ServoParams, simulate
 from tenaci_opt.servo.calibrate import ServoLog, fit_servo_model
 
@@ -163,6 +165,18 @@ def test_a_joint_that_stood_keeps_its_own_values():
     assert fit.params.joint_values("position_gain", 4)[0] == 22.1
     np.testing.assert_allclose(fit.params.joint_values("position_gain", 4)[1:],
                                (30.0, 20.0, 26.0), rtol=0.03)
+
+
+def test_a_log_run_at_another_p_gain_is_fitted_at_its_own_and_converted():
+    """The same servos logged at the factory's P gain: the fit gives their gains at the
+    executor's, which is what the robot file holds."""
+    ours = 30.0
+    ran = ServoParams(position_gain=ours * FACTORY_P_GAIN / JOINT_P_GAIN, latency=0.003)
+    log = replace(excited_log(ran), p_gain=FACTORY_P_GAIN)
+    fit = fit_servo_model(log)
+    np.testing.assert_allclose(fit.params.joint_values("position_gain", 4), ours, rtol=0.03)
+    with pytest.raises(InvalidInputError, match="p_gain"):
+        replace(log, p_gain=0)
 
 
 def test_a_log_with_missing_joints_or_unordered_times_is_refused():

@@ -29,6 +29,7 @@ from ...plans.plan import Plan
 from ...plans.trajectory import GripperCommand
 from ...robot.arm import Arm
 from ...robot.servo_map import CENTER_TICK
+from ...robot.servo_params import JOINT_P_GAIN
 from ...servo import ServoParams
 from ...servo.compensation import plan_compensated, sag
 from ...servo.loads import joint_loads
@@ -157,6 +158,7 @@ class Executor:
                                    self.stream_settings.registers.acceleration_ms],
                         lead_s=self.stream_settings.lead_time, joint_ids=list(self.joint_ids),
                         gripper_id=self.gripper_id, offsets=list(self.arm.servos.offsets),
+                        p_gain=JOINT_P_GAIN,
                         dry_run=s.dry_run, read_every=self.budget.read_every,
                         started=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                         present=q_present.round(6).tolist())

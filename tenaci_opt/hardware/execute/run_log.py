@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from ...core.atomic_io import OutputError
-from ...core.errors import ConfigFileError
+from ...core.errors import ConfigFileError, InvalidInputError
+from ...robot.servo_params import FACTORY_P_GAIN
 from ...servo import CommandStream, ProfileRegisters
 from ...servo.calibrate import ServoLog
 
@@ -102,7 +103,13 @@ class RunLog:
                                 np.array([c["goal"] for c in written]), self.registers)
         t = np.array([c["read_t"] for c in read])
         keep = (t >= command.t[0]) & np.concatenate([[True], np.diff(t) > 0])
-        return ServoLog(command, t[keep], np.array([c["present"] for c in read])[keep])
+        # logs from before the executor wrote its P gain ran at the factory's
+        p_gain = self.header.get("p_gain", FACTORY_P_GAIN)
+        try:
+            return ServoLog(command, t[keep], np.array([c["present"] for c in read])[keep],
+                            p_gain)
+        except InvalidInputError as exc:
+            raise RunLogError(self.path, "header.p_gain", str(exc)) from None
 
 
 def load_run_log(path: str | Path) -> RunLog:
