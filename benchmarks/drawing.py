@@ -9,7 +9,8 @@ predicts it over its parameter band; and ruckig's compute time per cycle.
 - Whether the band agrees with the coursework report: 27 s almost perfect, 7 s visibly off.
 - The optimised drawing's fastest time within the visible bound (0.5 mm of shape error in the
   band's worst case), with and without compensation, as a ratio to the time the reference
-  needs for that worst-case accuracy (goal: at most 1/3).
+  needs for that worst-case accuracy (goal: at most 1/3); and that drawing on a fresh band
+  (another seed), since it was chosen on this one.
 - What the compensation leaves when it knows each parameter set exactly (a perfect
   calibration), at the slowest pace the table shows.
 """
@@ -33,6 +34,7 @@ from tenaci_opt.studies import (
     coursework_scale,
     drawing_band,
     fastest_within,
+    on_band,
     optimised_point,
     own_model_point,
 )
@@ -42,6 +44,7 @@ TASK = Path(__file__).resolve().parents[1] / "tasks" / "3-demo-day.toml"
 REPORTED = (7.0, 11.0, 27.0)  # s: the report's drawings
 SWEEP = (7.0, 9.0, 11.0, 15.0, 20.0, 27.0, 40.0, 60.0)  # s as the arm took them
 PACES = (1.0, 0.5, 0.2)
+FRESH_SEED = 1  # of a second band, on which each fastest drawing is checked
 MEASURES = (("shape_max_mm", "shape max"), ("shape_rms_mm", "shape rms"),
             ("max_mm", "on sheet max"))
 
@@ -79,6 +82,7 @@ def main() -> None:
     arm = Arm.default()
     reference_band = coursework_band(args.samples)
     band = drawing_band(samples=args.samples)
+    fresh_band = drawing_band(samples=args.samples, seed=FRESH_SEED)
     own = coursework_stream(plan_task(TASK, "baseline", arm, period=0.05).plan).duration
     print(f"{TASK.name}: the reference's own timing takes {own:.1f} s streamed as the "
           f"coursework did; band of {args.samples} parameter sets (seed 0); shape error: the "
@@ -133,6 +137,11 @@ def main() -> None:
             print(f"  fastest within {name} (shape rms {bound.rms_mm:.2f}, max "
                   f"{bound.max_mm:.2f} mm in the band's worst case){how}: "
                   f"{best.task_time:.2f} s; {ratio}")
+            fresh = on_band(arm, best, fresh_band)
+            print(f"    the same drawing on a fresh band ({args.samples} sets, seed "
+                  f"{FRESH_SEED}): worst shape rms {fresh.worst('shape_rms_mm'):.3f}, max "
+                  f"{fresh.worst('shape_max_mm'):.3f} mm; "
+                  + ("keeps the bound" if bound.holds(fresh.band) else "does NOT keep it"))
     own = own_model_point(TASK, arm, PACES[-1], band)
     print(row(own))
     print(f"  compensated for each set's own model (a perfect calibration) at pace {PACES[-1]}: "

@@ -18,7 +18,7 @@ whole drawing on the sheet, which the report gives apart (`shift_mm`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +115,7 @@ class TradeoffPoint:
     drawing_time: float  # s, first touch of the paper to the last
     band: tuple[DrawingAccuracy, ...]  # one per parameter set; the first is the nominal
     compensated: bool = False
+    plan: Plan | None = field(default=None, repr=False, compare=False)  # the optimised one
 
     @property
     def nominal(self) -> DrawingAccuracy:
@@ -239,9 +240,20 @@ def _optimised(task: str | Path, arm: Arm, pace: float, band: list[ServoParams] 
     if compensate:
         setting += ", compensated" + (" for each set's own model" if own_model else "")
     point = TradeoffPoint("optimised", setting, plan.duration,
-                          whole[0].drawing_time, tuple(whole), compensate)
+                          whole[0].drawing_time, tuple(whole), compensate, plan)
     by_stroke = {name: [s[name] for s in strokes] for name in strokes[0]}
     return point, by_stroke
+
+
+def on_band(arm: Arm, point: TradeoffPoint, band: list[ServoParams]) -> TradeoffPoint:
+    """An optimised `point`'s own plan simulated over another band: a choice made on one
+    sample of the band, checked on a fresh one."""
+    if point.plan is None:
+        raise InvalidInputError(f"the point {point.setting!r} keeps no plan to simulate")
+    streamed = stream_plan(point.plan, arm.limits, StreamSettings.for_servos(band[0]))
+    whole, _ = simulated_drawing(arm, point.plan, streamed.command, streamed.stream_time, band,
+                                 point.compensated, streamed.arrival_lag)
+    return replace(point, band=tuple(whole))
 
 
 def fastest_within(task: str | Path, arm: Arm, bound: TrackingBound,

@@ -37,6 +37,7 @@ from tenaci_opt.studies.drawing_tradeoff import (
     drawing_band,
     drawing_params,
     fastest_within,
+    on_band,
     optimised_point,
     simulated_drawing,
 )
@@ -202,6 +203,20 @@ def test_the_fastest_drawing_within_a_bound_keeps_it_slowing_only_what_it_must(a
     assert "strokes at" in best.setting  # single strokes slowed down, not the whole drawing
     everything_slow = optimised_point(DRAWING, arm, 0.5, corridor_mm=1.0 / 3, compensate=True)
     assert best.task_time < everything_slow.task_time
+
+
+def test_a_drawing_chosen_on_one_band_is_checked_on_another(arm):
+    """`on_band` simulates the point's own plan again: on its own band it gives its own
+    numbers, on another band that band's."""
+    nominal = drawing_band(samples=1)
+    point = optimised_point(DRAWING, arm, 1.0, nominal, compensate=True)
+    assert on_band(arm, point, nominal).band == point.band
+    other = drawing_band(samples=3, seed=1)
+    fresh = on_band(arm, point, other)
+    assert len(fresh.band) == 3 and fresh.band[0] == point.band[0]  # the same nominal set
+    assert fresh.band[1:] == optimised_point(DRAWING, arm, 1.0, other, compensate=True).band[1:]
+    with pytest.raises(InvalidInputError, match="keeps no plan"):
+        on_band(arm, replace(point, plan=None), nominal)
 
 
 def test_a_bound_no_speed_can_meet_is_refused(arm):
