@@ -42,6 +42,13 @@ FACTORY_P_GAIN = 800  # the XM430's Position P Gain as shipped, which the course
 # least damped unit (its fastest motor, its slowest time constant) keeps a damping ratio of
 # 0.4 (docs/servo-model.md)
 JOINT_P_GAIN = 1280
+P_GAIN_MAX = 16383  # Position P Gain's range (e-Manual)
+
+
+def is_p_gain(value) -> bool:
+    """Whether `value` is a Position P Gain a servo takes (1 to `P_GAIN_MAX`)."""
+    return (not isinstance(value, bool) and isinstance(value, (int, float))
+            and 0 < value <= P_GAIN_MAX)
 
 
 def loop_gain(p_gain: float = JOINT_P_GAIN, no_load_speed: float = 4.8) -> float:

@@ -24,7 +24,7 @@ from scipy.optimize import least_squares
 from ..core.errors import InvalidInputError
 from ..core.validation import finite_array, require_increasing
 from ..robot.arm import Arm
-from ..robot.servo_params import JOINT_P_GAIN, ServoParams
+from ..robot.servo_params import JOINT_P_GAIN, P_GAIN_MAX, ServoParams, is_p_gain
 from .loads import LoadTimeline, joint_loads
 from .model import CommandStream, simulate
 
@@ -34,7 +34,6 @@ UNDER_GRAVITY = ("stall_torque",)  # fitted too when the arm is known: it sets t
 # rad a joint's goals must span for its own gain and time constant to show in its readings;
 # a joint that stood keeps its starting values
 MOVED = 0.05
-P_GAIN_MAX = 16383  # Position P Gain's range (e-Manual)
 _BOUNDS = {"position_gain": (1.0, 500.0), "velocity_time_constant": (0.001, 0.3),
            "latency": (0.0, 0.05), "backlash": (0.0, 0.03), "stall_torque": (0.5, 20.0)}
 
@@ -51,8 +50,7 @@ class ServoLog:
     p_gain: float = JOINT_P_GAIN
 
     def __post_init__(self):
-        if isinstance(self.p_gain, bool) or not (isinstance(self.p_gain, (int, float))
-                                                 and 0 < self.p_gain <= P_GAIN_MAX):
+        if not is_p_gain(self.p_gain):
             raise InvalidInputError(f"servo log: p_gain = {self.p_gain!r}: Position P Gain "
                                     f"is 1 to {P_GAIN_MAX}")
         t = finite_array(self.measured_t, "servo log: measured times")

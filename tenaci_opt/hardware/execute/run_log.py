@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from ...core.atomic_io import OutputError
-from ...core.errors import ConfigFileError, InvalidInputError
-from ...robot.servo_params import FACTORY_P_GAIN
+from ...core.errors import ConfigFileError
+from ...robot.servo_params import FACTORY_P_GAIN, P_GAIN_MAX, is_p_gain
 from ...servo import CommandStream, ProfileRegisters
 from ...servo.calibrate import ServoLog
 
@@ -105,11 +105,10 @@ class RunLog:
         keep = (t >= command.t[0]) & np.concatenate([[True], np.diff(t) > 0])
         # logs from before the executor wrote its P gain ran at the factory's
         p_gain = self.header.get("p_gain", FACTORY_P_GAIN)
-        try:
-            return ServoLog(command, t[keep], np.array([c["present"] for c in read])[keep],
-                            p_gain)
-        except InvalidInputError as exc:
-            raise RunLogError(self.path, "header.p_gain", str(exc)) from None
+        if not is_p_gain(p_gain):
+            raise RunLogError(self.path, "header.p_gain",
+                              f"{p_gain!r}: Position P Gain is 1 to {P_GAIN_MAX}")
+        return ServoLog(command, t[keep], np.array([c["present"] for c in read])[keep], p_gain)
 
 
 def load_run_log(path: str | Path) -> RunLog:
