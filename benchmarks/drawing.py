@@ -25,6 +25,7 @@ import numpy as np
 
 from tenaci_opt import Arm, plan_task, stream_plan
 from tenaci_opt.servo import coursework_stream
+from tenaci_opt.servo.band import DEFAULT_SAMPLES
 from tenaci_opt.studies import (
     VISIBLE,
     TrackingBound,
@@ -76,7 +77,8 @@ def time_needed(points, bound_mm: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=24, help="parameter sets in the band")
+    parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
+                        help="parameter sets in the band")
     parser.add_argument("--out", default="drawing-tradeoff.png", help="the plot (png)")
     args = parser.parse_args()
     arm = Arm.default()

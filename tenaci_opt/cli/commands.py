@@ -148,7 +148,12 @@ def _print_drawing(arm, plan, streamed, params, args):
     """The pen's error: the nominal model's, or the band's median and worst."""
     from ..studies.drawing_tradeoff import drawing_band, drawing_params, simulated_drawing
 
-    band = drawing_band(params, args.band, args.seed) if args.band else [drawing_params(params)]
+    if args.band is True:  # --band without a number: the band's default size
+        band = drawing_band(params, seed=args.seed)
+    elif args.band:
+        band = drawing_band(params, args.band, args.seed)
+    else:
+        band = [drawing_params(params)]
     whole, _ = simulated_drawing(arm, plan, streamed.command, streamed.stream_time, band,
                                  args.compensate, streamed.arrival_lag)
     how = "compensated goals" if args.compensate else "goals as planned"

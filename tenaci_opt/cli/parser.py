@@ -94,9 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--robot", help="robot file: limits and [servo_model]")
     simulate.add_argument("--period", type=values.positive, default=0.01,
                           help="stream period in s (default 0.01)")
-    simulate.add_argument("--band", type=values.band_samples, nargs="?", const=8, default=0,
+    # without N, the band's own default size (servo/band.py), which the parser does not import
+    simulate.add_argument("--band", type=values.band_samples, nargs="?", const=True, default=0,
                           metavar="N", help="a drawing's error over N parameter sets of the "
-                                            "servo model's band (default 8): median and worst")
+                                            "servo model's band (default 24): median and worst")
     simulate.add_argument("--seed", type=int, default=0, help="of the band's sample")
     simulate.add_argument("--compensate", action="store_true",
                           help="pre-compensate the goals for the modelled sag and backlash")

@@ -28,7 +28,9 @@ RANGES: dict[str, tuple[float, float]] = {
     "payload": (0.01, 0.03),  # the pen in its holder
     "pen_drag": (0.1, 0.4),
 }
-DEFAULT_SAMPLES = 8
+# parameter sets in a band: 8 missed too much of the worst case (benchmarks/RESULTS.md, "The
+# executor's P gain")
+DEFAULT_SAMPLES = 24
 DEFAULT_SEED = 0
 
 

@@ -293,6 +293,17 @@ def test_simulate_reports_a_drawing_over_the_band(planned, tmp_path, capsys):
     assert caught.value.code == 2 and "allowed 2 to 200" in capsys.readouterr().err
 
 
+def test_simulate_s_band_without_a_number_is_the_band_s_default_size(capsys):
+    from tenaci_opt.cli import main
+    from tenaci_opt.cli.parser import build_parser
+    from tenaci_opt.servo.band import DEFAULT_SAMPLES
+
+    assert build_parser().parse_args(["simulate", "plan.json", "--band"]).band is True
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    assert f"(default {DEFAULT_SAMPLES})" in " ".join(capsys.readouterr().out.split())
+
+
 def test_loads_that_do_not_fit_the_goals_are_refused(arm):
     stream = CommandStream(np.array([0.0, 0.1]), np.zeros((2, 4)), ProfileRegisters(30, 10))
     with pytest.raises(InvalidInputError, match=r"loads must be \(2, 4\)"):
