@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from tenaci_opt import Arm, plan_task, stream_plan
-from tenaci_opt.servo import coursework_stream
-from tenaci_opt.servo.band import DEFAULT_SAMPLES
+from tenaci_opt.servo import BAND_SAMPLES, coursework_stream
 from tenaci_opt.studies import (
     VISIBLE,
     TrackingBound,
@@ -77,7 +76,7 @@ def time_needed(points, bound_mm: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
+    parser.add_argument("--samples", type=int, default=BAND_SAMPLES,
                         help="parameter sets in the band")
     parser.add_argument("--out", default="drawing-tradeoff.png", help="the plot (png)")
     args = parser.parse_args()

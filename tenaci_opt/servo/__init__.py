@@ -3,7 +3,7 @@ bus delay, gravity, backlash), the gripper's motion, loads, the parameter band, 
 the executor's command stream and tracking."""
 
 from ..robot.servo_params import ServoParams
-from .band import Band, band_params
+from .band import BAND_SAMPLES, Band, band_params
 from .calibrate import CalibrationFit, ServoLog, fit_servo_model
 from .compensation import compensated, sag
 from .coursework_stream import CourseworkStream, coursework_stream
@@ -24,6 +24,7 @@ from .tracking import DrawingAccuracy, StopAccuracy, drawing_accuracy, stop_accu
 __all__ = [
     "Band",
     "band_params",
+    "BAND_SAMPLES",
     "CalibrationFit",
     "CommandStream",
     "compensated",

@@ -30,7 +30,7 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 # parameter sets in a band: 8 missed too much of the worst case (benchmarks/RESULTS.md, "The
 # executor's P gain")
-DEFAULT_SAMPLES = 24
+BAND_SAMPLES = 24
 DEFAULT_SEED = 0
 
 
@@ -53,7 +53,7 @@ class Band:
         return float(np.min(self.values))
 
 
-def band_params(base: ServoParams | None = None, samples: int = DEFAULT_SAMPLES,
+def band_params(base: ServoParams | None = None, samples: int = BAND_SAMPLES,
                 seed: int = DEFAULT_SEED, joints: int = 4, p_gain: float = JOINT_P_GAIN
                 ) -> list[ServoParams]:
     """`samples` parameter sets, each parameter drawn uniformly from its range (per joint for

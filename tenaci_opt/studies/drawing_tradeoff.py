@@ -31,7 +31,7 @@ from ..plans.plan import Plan
 from ..program.params import BaselineParams
 from ..robot.arm import Arm
 from ..robot.servo_params import FACTORY_P_GAIN, JOINT_P_GAIN, ServoParams, loop_gain
-from ..servo.band import DEFAULT_SAMPLES, band_params
+from ..servo.band import BAND_SAMPLES, band_params
 from ..servo.compensation import eased_in, modelled_loads
 from ..servo.coursework_stream import COURSEWORK_BAUD, coursework_stream
 from ..servo.loads import with_pen
@@ -61,7 +61,7 @@ def drawing_params(base: ServoParams | None = None) -> ServoParams:
     return with_pen(base or ServoParams())
 
 
-def drawing_band(base: ServoParams | None = None, samples: int = DEFAULT_SAMPLES,
+def drawing_band(base: ServoParams | None = None, samples: int = BAND_SAMPLES,
                  seed: int = 0, p_gain: float = JOINT_P_GAIN) -> list[ServoParams]:
     """The band's parameter sets for a drawing (the first is the nominal one), on servos at
     Position P Gain `p_gain` (default: what the executor writes)."""
@@ -74,7 +74,7 @@ def coursework_params() -> ServoParams:
                                       position_gain=round(loop_gain(FACTORY_P_GAIN), 2)))
 
 
-def coursework_band(samples: int = DEFAULT_SAMPLES, seed: int = 0) -> list[ServoParams]:
+def coursework_band(samples: int = BAND_SAMPLES, seed: int = 0) -> list[ServoParams]:
     """The band of the coursework's arm, which the reference's drawings ran on."""
     return drawing_band(coursework_params(), samples, seed, FACTORY_P_GAIN)
 

@@ -296,12 +296,12 @@ def test_simulate_reports_a_drawing_over_the_band(planned, tmp_path, capsys):
 def test_simulate_s_band_without_a_number_is_the_band_s_default_size(capsys):
     from tenaci_opt.cli import main
     from tenaci_opt.cli.parser import build_parser
-    from tenaci_opt.servo.band import DEFAULT_SAMPLES
+    from tenaci_opt.servo.band import BAND_SAMPLES
 
     assert build_parser().parse_args(["simulate", "plan.json", "--band"]).band is True
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])
-    assert f"(default {DEFAULT_SAMPLES})" in " ".join(capsys.readouterr().out.split())
+    assert f"(default {BAND_SAMPLES})" in " ".join(capsys.readouterr().out.split())
 
 
 def test_loads_that_do_not_fit_the_goals_are_refused(arm):
